@@ -1,0 +1,32 @@
+# The predictor library: no MuJoCo, no YAML. Three components so that each can be built and
+# tested on its own; foresight::predictor is all of them.
+#   motion  : archive reading, skeleton, rotations, forward kinematics, datasets and windows
+#   metrics : the evaluation metrics (KDE NLL, CRPS, coverage, MAE, ADE/FDE/APD)
+#   gp      : the batched sparse-variational LMC GP, training, forecasting, model files
+
+# foresight_component(<name> <public deps...>): a static library from src/<name>/*.cc.
+function(foresight_component name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name}/*.cc)
+  if(NOT sources)
+    # Nothing written yet: an empty library keeps every link line valid.
+    set(sources ${CMAKE_CURRENT_BINARY_DIR}/empty_${name}.cc)
+    file(WRITE ${sources} "// empty component ${name}\n")
+  endif()
+  add_library(foresight_${name} STATIC ${sources})
+  target_include_directories(foresight_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(foresight_${name} PUBLIC Eigen3::Eigen ${ARGN})
+  add_library(foresight::${name} ALIAS foresight_${name})
+endfunction()
+
+foresight_component(motion)
+target_link_libraries(foresight_motion PRIVATE ZLIB::ZLIB)
+target_compile_definitions(foresight_motion PRIVATE
+  FORESIGHT_DEFAULT_DATA_DIR="${FORESIGHT_SHARED_DIR}/data/h3.6m")
+foresight_component(metrics foresight_motion OpenMP::OpenMP_CXX)
+foresight_component(gp foresight_motion OpenMP::OpenMP_CXX)
+target_link_libraries(foresight_gp PRIVATE ZLIB::ZLIB)
+
+add_library(foresight_predictor INTERFACE)
+target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_metrics)
+add_library(foresight::predictor ALIAS foresight_predictor)

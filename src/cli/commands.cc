@@ -1,0 +1,10 @@
+// Wires every subcommand into the program.
+#include "commands.h"
+
+namespace foresight::cli {
+
+void SetupAllCommands(CLI::App& app) {
+  SetupInfoCommand(app);
+}
+
+}  // namespace foresight::cli

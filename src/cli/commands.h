@@ -1,0 +1,13 @@
+// Every subcommand's setup function. Add a line here and one in commands.cc per subcommand.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace foresight::cli {
+
+void SetupInfoCommand(CLI::App& app);
+
+/// Calls every Setup*Command above.
+void SetupAllCommands(CLI::App& app);
+
+}  // namespace foresight::cli

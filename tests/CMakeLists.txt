@@ -1,0 +1,36 @@
+include(GoogleTest)
+
+# Shared test helpers (paths to ../shared, matrix comparison, JSON fixtures).
+add_library(foresight_test_util STATIC common/test_util.cc)
+target_include_directories(foresight_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(foresight_test_util PUBLIC Eigen3::Eigen GTest::gtest nlohmann_json::nlohmann_json)
+target_compile_definitions(foresight_test_util PRIVATE
+  FORESIGHT_TEST_SHARED_DIR="${FORESIGHT_SHARED_DIR}"
+  FORESIGHT_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FORESIGHT_TEST_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# foresight_add_tests(<folder> <library>): one executable per <folder>/*_test.cc, named
+# <folder with / replaced by _>_<stem>, linked with <library>; every TEST becomes a ctest.
+function(foresight_add_tests folder library)
+  file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
+  string(REPLACE "/" "_" prefix ${folder})
+  foreach(source IN LISTS test_sources)
+    get_filename_component(stem ${source} NAME_WE)
+    set(target ${prefix}_${stem})
+    add_executable(${target} ${source})
+    target_link_libraries(${target} PRIVATE ${library} foresight_test_util GTest::gtest_main GTest::gmock)
+    gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "FORESIGHT_BINARY_DIR=${CMAKE_BINARY_DIR}")
+  endforeach()
+endfunction()
+
+foresight_add_tests(predictor/motion foresight::motion)
+foresight_add_tests(predictor/metrics foresight::metrics)
+foresight_add_tests(predictor/gp foresight::gp)
+foresight_add_tests(sim foresight::sim)
+foresight_add_tests(cli foresight::sim)
+
+# CLI end-to-end tests drive the real executable.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+endif()
