@@ -24,7 +24,8 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
       path.string() + ".tmp." + std::to_string(static_cast<long>(::getpid()));
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) throw InputError(tmp, 0, std::string("cannot open for writing: ") + std::strerror(errno));
+    if (f == nullptr)
+      throw InputError(tmp, 0, std::string("cannot open for writing: ") + std::strerror(errno));
     const size_t written = std::fwrite(content.data(), 1, content.size(), f);
     const bool ok = written == content.size() && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
     const int saved_errno = errno;

@@ -1,12 +1,13 @@
 // Tests predictor/src/motion/error.cc and file_util.cc: error messages carry the place, and files
 // are written atomically.
-#include <filesystem>
+#include "foresight/predictor/error.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "common/test_util.h"
-#include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
 
 namespace foresight {

@@ -40,16 +40,16 @@ namespace internal {
 
 /// Throws std::invalid_argument naming the condition, function, file and line unless cond holds.
 /// An optional second argument (a std::string) adds detail.
-#define FORESIGHT_THROW_UNLESS(cond, ...)                                                      \
-  do {                                                                                         \
-    if (!(cond)) {                                                                             \
-      ::foresight::internal::ThrowInvalidArgument(#cond, std::string{__VA_ARGS__},            \
-                                                  std::source_location::current());           \
-    }                                                                                          \
+#define FORESIGHT_THROW_UNLESS(cond, ...)                                           \
+  do {                                                                              \
+    if (!(cond)) {                                                                  \
+      ::foresight::internal::ThrowInvalidArgument(#cond, std::string{__VA_ARGS__},  \
+                                                  std::source_location::current()); \
+    }                                                                               \
   } while (false)
 
 /// Aborts with the condition, function, file and line unless cond holds (always on).
-#define FORESIGHT_DEMAND(cond)                                                                  \
-  do {                                                                                         \
-    if (!(cond)) ::foresight::internal::Abort(#cond, std::source_location::current());         \
+#define FORESIGHT_DEMAND(cond)                                                         \
+  do {                                                                                 \
+    if (!(cond)) ::foresight::internal::Abort(#cond, std::source_location::current()); \
   } while (false)

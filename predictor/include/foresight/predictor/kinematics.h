@@ -4,10 +4,9 @@
 // archive's axes (+y up).
 #pragma once
 
+#include <Eigen/Core>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "foresight/predictor/skeleton.h"
 

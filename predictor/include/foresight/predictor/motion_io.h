@@ -4,13 +4,12 @@
 // <root>/dataset/S<k>/<action>_<n>.txt or .txt.gz (zlib, transparently).
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace foresight {
 

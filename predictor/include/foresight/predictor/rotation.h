@@ -7,11 +7,10 @@
 // intrinsic Z-Y-X Euler angles (alpha, beta, gamma) with R = Rz(alpha) Ry(beta) Rx(gamma).
 #pragma once
 
-#include <string>
-#include <string_view>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
+#include <string_view>
 
 namespace foresight {
 
@@ -27,9 +26,18 @@ Representation StringToRepresentation(std::string_view name);
 int RepresentationSize(Representation rep);
 
 /// R = Rodrigues(r)^T with theta = |r|, K = [r / (theta + eps)]x, eps = float32 machine epsilon
-/// (MA expmap2rotmat, then transposed for the archive convention).
+/// (MA expmap2rotmat, then transposed for the archive convention). This is the map the reference
+/// pipeline used: the fixtures' normalisation statistics (gp_p1_group.json norm_mean, norm_std)
+/// come out of it to the last digit. The eps makes R orthonormal only to about 1e-7 (and
+/// shrinks angles below ~1e-6 rad), which is why the bone lengths of evaluation.md 4 agree with
+/// the offsets to 4e-5 mm; use ExactExpmapToRotation where exactness matters more than
+/// matching the references.
 Eigen::Matrix3d ExpmapToRotation(const Eigen::Vector3d& r);
-/// Inverse of ExpmapToRotation: the r with |r| in [0, pi] such that ExpmapToRotation(r) = R.
+/// exp(-[r]x) without the eps: orthonormal to rounding, Taylor series below theta = 1e-6 rad.
+/// Differs from ExpmapToRotation by at most ~1.2e-7 per entry.
+Eigen::Matrix3d ExactExpmapToRotation(const Eigen::Vector3d& r);
+/// Inverse of ExactExpmapToRotation: the r with |r| in [0, pi] such that
+/// ExactExpmapToRotation(r) = R (via the quaternion, so accurate at theta = 0 and near pi).
 Eigen::Vector3d RotationToExpmap(const Eigen::Matrix3d& R);
 
 /// Unit quaternion (w, x, y, z as Eigen stores it internally) of R, with w >= 0.
@@ -49,8 +57,8 @@ Eigen::Matrix3d EulerZyxToRotation(const Eigen::Vector3d& alpha_beta_gamma);
 
 /// Encodes R in rep into out (RepresentationSize(rep) values).
 void EncodeRotation(Representation rep, const Eigen::Matrix3d& R, double* out);
-/// Decodes RepresentationSize(rep) values into a rotation (normalising quaternions, and
-/// Gram-Schmidt for 6D).
+/// Decodes RepresentationSize(rep) values into a rotation (ExpmapToRotation for exp-maps, as the
+/// archive's own values are decoded; normalising quaternions; Gram-Schmidt for 6D).
 Eigen::Matrix3d DecodeRotation(Representation rep, const double* values);
 
 }  // namespace foresight

@@ -6,11 +6,10 @@
 // once, in skeleton.cc. The Y-up to Z-up change for MuJoCo happens in the simulation, not here.
 #pragma once
 
+#include <Eigen/Core>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace foresight {
 

@@ -1,0 +1,116 @@
+// A scenario file (scenarios/*.yaml) describes one run: which recording the person replays and
+// where they stand, the robot's task, the controller, what to record. Reading validates
+// everything before any run starts; each problem is an InputError
+// "file:line:col: problem" (1-based) naming the key path, e.g.
+//   scenarios/smoke.yaml:7:3: unknown key 'reaction_tme' in controller (known keys: mode, ...)
+//
+// Layout (optional keys show their defaults; YAML keys equal the field names below, angles in
+// degrees carry _deg and are converted to radians by the reader):
+//
+//   name: smoke                       # optional, default: the file's stem
+//   seed: 1                           # optional
+//   physics_timestep: 0.002           # optional [s]
+//   control_period: 0.01              # optional [s], multiple of physics_timestep
+//   data:
+//     subject: S9                     # required
+//     action: walking                 # required
+//     subaction: 1                    # optional, 1 or 2
+//     start_frame: 0                  # optional, archive frame (50 Hz)
+//     duration: 3.0                   # required [s]
+//   person:
+//     position: [1.0, 0.0, 0.0]       # required, X_WH translation [m] (z = 0: on the floor)
+//     yaw_deg: 180                    # optional, heading about +z [deg]
+//     apply_root_motion: false        # optional, walk with the recording's root motion
+//   robot:
+//     base_position: [0, 0, 0.75]     # optional, p_WR [m]
+//     waypoints: [[0.5, 0.2, 0.95], [0.5, -0.2, 0.95]]  # required, >= 2 TCP positions p_WE [m]
+//     joint_speed_fraction: 0.5       # optional, of the Panda's dq_max and ddq_max, (0, 1]
+//     profile: quintic                # optional, quintic | trapezoidal
+//     dwell_time: 0.2                 # optional, rest at each waypoint [s]
+//   controller:
+//     mode: reactive                  # optional, none | reactive
+//     ...                             # optional, every SsmOptions field (ssm.h)
+//   recording:
+//     video: true                     # optional
+//     camera: overview                # optional
+//     width: 640                      # optional [px]
+//     height: 480                     # optional [px]
+//     fps: 25                         # optional [1/s]
+//     overlay: true                   # optional, text overlay of d, alpha and state
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "foresight/predictor/motion_io.h"
+#include "foresight/sim/ssm.h"
+#include "foresight/sim/trajectory.h"
+
+namespace foresight::sim {
+
+/// Which part of which recording the person replays.
+struct DataSourceOptions {
+  SequenceId sequence;    ///< subject ("S9"), action ("walking"), subaction (1 or 2)
+  int start_frame = 0;    ///< first archive frame (50 Hz), >= 0
+  double duration = 0.0;  ///< run length [s], > 0
+};
+
+/// Where the person stands: X_WH = translation `position`, rotation yaw about +z.
+struct PersonOptions {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< p_WH of the start pose's root [m]
+  double yaw = 0.0;                                    ///< heading about +z [rad] (YAML: yaw_deg)
+  bool apply_root_motion = false;  ///< replay the recording's root translation and heading
+};
+
+/// The robot and its pick-and-place task.
+struct RobotTaskOptions {
+  Eigen::Vector3d base_position{0.0, 0.0, 0.75};  ///< p_WR, the base on the table top [m]
+  std::vector<Eigen::Vector3d> waypoints;         ///< (>= 2) TCP positions p_WE [m]
+  double joint_speed_fraction = 0.5;  ///< of dq_max and ddq_max used to time segments, (0, 1]
+  SegmentProfile profile = SegmentProfile::kQuintic;
+  double dwell_time = 0.2;  ///< rest at each waypoint [s], >= 0
+};
+
+/// What a run records.
+struct RecordingOptions {
+  bool video = true;
+  std::string camera = "overview";  ///< a named camera of the work cell
+  int width = 640;                  ///< [px], 16..4096, even (yuv420p)
+  int height = 480;                 ///< [px], 16..4096, even
+  double fps = 25.0;                ///< [1/s], (0, 120]
+  bool overlay = true;              ///< draw d, alpha and controller state as text
+};
+
+/// One run, fully resolved (defaults filled in).
+struct Scenario {
+  std::filesystem::path source;  ///< the file it was read from (empty if built in code)
+  std::string name;              ///< default: the file's stem
+  std::uint64_t seed = 1;
+  double physics_timestep = 0.002;  ///< [s], (0, 0.01]
+  double control_period = 0.01;     ///< [s], a multiple of physics_timestep, <= 0.1
+  DataSourceOptions data;
+  PersonOptions person;
+  RobotTaskOptions robot;
+  ControllerOptions controller;
+  RecordingOptions recording;
+};
+
+/// Reads and validates a scenario file. With a non-empty data_root, also checks that the
+/// recording exists there (FindSequenceFile).
+/// @throws InputError "file:line:col: problem" for a YAML syntax error, an unknown key (listing
+///   the known keys), a wrong type, a missing required field, an out-of-range value or a
+///   missing recording; "file: cannot read ..." if the file cannot be read
+Scenario ReadScenario(const std::filesystem::path& path,
+                      const std::filesystem::path& data_root = {});
+/// The same from text; path_for_errors names it in messages and gives the default name.
+Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path& path_for_errors,
+                       const std::filesystem::path& data_root = {});
+
+/// The resolved scenario as YAML (every key, defaults included; yaw written as yaw_deg).
+/// ParseScenario(WriteScenarioYaml(s)) reproduces s (except `source`).
+std::string WriteScenarioYaml(const Scenario& scenario);
+
+}  // namespace foresight::sim

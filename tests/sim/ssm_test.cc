@@ -1,0 +1,419 @@
+// Tests src/sim/ssm.cc: the SSM formulas of safety.md 2 against hand calculations, the scaling
+// laws of 4.1 (the linear law is always SSM-safe), rate limiting (4.3), the pairwise assessment
+// and the `none` and `reactive` controllers (5, 6).
+#include "foresight/sim/ssm.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+namespace foresight::sim {
+namespace {
+
+using Eigen::Vector3d;
+using ::testing::HasSubstr;
+
+constexpr double kTolerance = 1e-12;  // m or m/s
+
+SsmOptions FixedRule(double v_h = 1.6) {
+  SsmOptions options;
+  options.human_speed_rule = HumanSpeedRule::kFixed;
+  options.human_speed = v_h;
+  return options;
+}
+
+TEST(SsmOptionsTest, DefaultsAreTheSpecTable) {
+  const SsmOptions o;
+  EXPECT_EQ(o.human_speed_rule, HumanSpeedRule::kIso13855);
+  EXPECT_EQ(o.human_speed, 1.6);
+  EXPECT_EQ(o.reaction_time, 0.15);
+  EXPECT_EQ(o.braking_deceleration, 2.5);
+  EXPECT_EQ(o.max_stop_time, 0.2);
+  EXPECT_EQ(o.intrusion_distance, 0.0);
+  EXPECT_EQ(o.human_uncertainty, 0.02);
+  EXPECT_EQ(o.robot_uncertainty, 0.02);
+  EXPECT_EQ(o.contact_speed_max, 0.01);
+  EXPECT_EQ(o.scaling_law, ScalingLaw::kLinear);
+  EXPECT_EQ(o.alpha_increase_rate, 0.5);
+  EXPECT_EQ(o.resume_delay, 0.3);
+  EXPECT_EQ(o.resume_margin, 0.05);
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+}
+
+TEST(SsmOptionsTest, IsValidNamesTheField) {
+  SsmOptions o;
+  o.braking_deceleration = 0.0;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_EQ(error, "SsmOptions::braking_deceleration = 0; must be > 0");
+  o = SsmOptions{};
+  o.resume_alpha = 1.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("resume_alpha"));
+  o = SsmOptions{};
+  o.reaction_time = std::nan("");
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("reaction_time"));
+}
+
+TEST(SsmEnumTest, NamesRoundTrip) {
+  HumanSpeedRule rule{};
+  ASSERT_TRUE(StringToHumanSpeedRule("fixed", &rule));
+  EXPECT_EQ(rule, HumanSpeedRule::kFixed);
+  EXPECT_STREQ(HumanSpeedRuleToString(HumanSpeedRule::kIso13855), "iso13855");
+  ScalingLaw law{};
+  ASSERT_TRUE(StringToScalingLaw("exact", &law));
+  EXPECT_EQ(law, ScalingLaw::kExact);
+  EXPECT_FALSE(StringToScalingLaw("quadratic", &law));
+  ControllerMode mode{};
+  ASSERT_TRUE(StringToControllerMode("reactive", &mode));
+  EXPECT_EQ(mode, ControllerMode::kReactive);
+  EXPECT_STREQ(ControllerModeToString(ControllerMode::kNone), "none");
+  for (auto state :
+       {ControllerState::kNominal, ControllerState::kScaled, ControllerState::kRerouting,
+        ControllerState::kProtectiveStop, ControllerState::kHold}) {
+    ControllerState back{};
+    ASSERT_TRUE(StringToControllerState(ControllerStateToString(state), &back));
+    EXPECT_EQ(back, state);
+  }
+  EXPECT_STREQ(ControllerStateToString(ControllerState::kProtectiveStop), "PROTECTIVE_STOP");
+  EXPECT_STREQ(StopCauseToString(StopCause::kContact), "CONTACT");
+}
+
+// Hand calculations with T_r = 0.15 s, a_s = 2.5 m/s^2, C = 0, Z_d = Z_r = 0.02 m.
+TEST(ProtectiveSeparationTest, HandCalculations) {
+  const SsmOptions fixed = FixedRule(1.6);
+  // S_p(0) = 1.6 * 0.15 + 0.04 = 0.28.
+  EXPECT_NEAR(CalcProtectiveSeparation(0.0, fixed), 0.28, kTolerance);
+  // S_p(1) = 1 / 5 + 1 * (0.15 + 1.6 / 2.5) + 0.28 = 0.2 + 0.79 + 0.28 = 1.27.
+  EXPECT_NEAR(CalcProtectiveSeparation(1.0, fixed), 1.27, kTolerance);
+  // The closed form equals the sum of the terms of 2.1 with T_s = v / a_s.
+  const double v = 0.7, v_h = 1.6, t_s = v / 2.5;
+  const double terms = v_h * (0.15 + t_s) + v * 0.15 + v * v / (2 * 2.5) + 0.0 + 0.02 + 0.02;
+  EXPECT_NEAR(CalcProtectiveSeparation(v, fixed), terms, kTolerance);
+  SsmOptions intrusion = fixed;
+  intrusion.intrusion_distance = 0.85;
+  EXPECT_NEAR(CalcProtectiveSeparation(0.0, intrusion), 1.13, kTolerance);
+}
+
+TEST(ProtectiveSeparationTest, Iso13855RuleCases) {
+  const SsmOptions iso;  // default rule
+  // Below 0.5 m with 2.0 m/s: S_p(0) = 0.3 + 0.04 = 0.34; S_p(0.1) = 0.002 + 0.095 + 0.34.
+  EXPECT_NEAR(CalcProtectiveSeparation(0.0, iso), 0.34, kTolerance);
+  EXPECT_NEAR(CalcProtectiveSeparation(0.1, iso), 0.437, kTolerance);
+  // 0.2 m/s: with 2.0 m/s 0.538 > 0.5, with 1.6 m/s 0.446, floored at 0.5.
+  EXPECT_NEAR(CalcProtectiveSeparation(0.2, iso), 0.5, kTolerance);
+  // 1 m/s: with 2.0 m/s 1.49 > 0.5, so 1.6 m/s: 1.27.
+  EXPECT_NEAR(CalcProtectiveSeparation(1.0, iso), 1.27, kTolerance);
+  // Continuous and non-decreasing in v.
+  double previous = CalcProtectiveSeparation(0.0, iso);
+  for (int i = 1; i <= 4000; ++i) {
+    const double s_p = CalcProtectiveSeparation(i * 0.0005, iso);
+    EXPECT_GE(s_p, previous - kTolerance);
+    EXPECT_LE(s_p - previous, 0.002);  // no jumps on a 0.5 mm/s grid
+    previous = s_p;
+  }
+}
+
+TEST(AllowedSpeedTest, HandCalculations) {
+  const SsmOptions fixed = FixedRule(1.6);
+  EXPECT_NEAR(CalcAllowedSpeed(1.27, fixed), 1.0, kTolerance);
+  // D = 0.775 - 0.28 = 0.495, B = 0.79: v = 2.5 (sqrt(0.6241 + 0.396) - 0.79) = 0.55.
+  EXPECT_NEAR(CalcAllowedSpeed(0.775, fixed), 0.55, kTolerance);
+  EXPECT_EQ(CalcAllowedSpeed(0.28, fixed), 0.0);
+  EXPECT_EQ(CalcAllowedSpeed(0.1, fixed), 0.0);
+  EXPECT_EQ(CalcAllowedSpeed(-0.3, fixed), 0.0);
+  const SsmOptions iso;
+  EXPECT_NEAR(CalcAllowedSpeed(0.437, iso), 0.1, kTolerance);
+  EXPECT_NEAR(CalcAllowedSpeed(1.27, iso), 1.0, kTolerance);
+  EXPECT_EQ(CalcAllowedSpeed(0.34, iso), 0.0);
+  // At exactly 0.5 m the whole floor plateau is admissible: up to S_p(v; 1.6) = 0.5.
+  const double v_plateau = CalcAllowedSpeed(0.5, 1.6, iso);
+  EXPECT_NEAR(CalcAllowedSpeed(0.5, iso), v_plateau, kTolerance);
+  EXPECT_NEAR(CalcProtectiveSeparation(v_plateau, 1.6, iso), 0.5, kTolerance);
+}
+
+TEST(AllowedSpeedTest, InvertsProtectiveSeparation) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> dist(0.0, 3.0);
+  for (const auto rule : {HumanSpeedRule::kFixed, HumanSpeedRule::kIso13855}) {
+    SsmOptions options;
+    options.human_speed_rule = rule;
+    const double s_p0 = CalcProtectiveSeparation(0.0, options);
+    for (int i = 0; i < 1000; ++i) {
+      const double d = dist(rng);
+      const double v = CalcAllowedSpeed(d, options);
+      if (d <= s_p0) {
+        EXPECT_EQ(v, 0.0);
+      } else {
+        // S_p(v_allow(d)) == d, and a little faster violates.
+        EXPECT_NEAR(CalcProtectiveSeparation(v, options), d, 1e-12) << "d = " << d;
+        EXPECT_GT(CalcProtectiveSeparation(v + 1e-6, options), d);
+      }
+    }
+  }
+}
+
+TEST(DirectedSpeedTest, ProjectsAndFloorsAtZero) {
+  const Vector3d n(1, 0, 0);
+  EXPECT_NEAR(CalcDirectedSpeed(Vector3d(0.3, 0.4, 0), n), 0.3, kTolerance);
+  EXPECT_EQ(CalcDirectedSpeed(Vector3d(-0.3, 0.4, 0), n), 0.0);
+}
+
+TEST(ViolationTest, StrictlyBelowProtectiveSeparation) {
+  const SsmOptions fixed = FixedRule(1.6);
+  EXPECT_TRUE(IsSsmViolation(1.26, 1.0, fixed));
+  EXPECT_FALSE(IsSsmViolation(1.28, 1.0, fixed));
+  EXPECT_TRUE(IsSsmViolation(0.2, 0.0, fixed));  // S_p(0) = 0.28 still applies at rest
+}
+
+TEST(CurrentSpeedScaleTest, HandCalculations) {
+  SsmOptions fixed = FixedRule(1.6);
+  // d_stop = 0.28, d_full = S_p(1) = 1.27: d = 0.775 is half way.
+  EXPECT_NEAR(CalcCurrentSpeedScale(0.775, 1.0, fixed), 0.5, kTolerance);
+  EXPECT_EQ(CalcCurrentSpeedScale(2.0, 1.0, fixed), 1.0);
+  EXPECT_EQ(CalcCurrentSpeedScale(0.2, 1.0, fixed), 0.0);
+  EXPECT_EQ(CalcCurrentSpeedScale(0.2, 0.0, fixed), 1.0);  // resting or moving away
+  fixed.scaling_law = ScalingLaw::kExact;
+  EXPECT_NEAR(CalcCurrentSpeedScale(0.775, 1.0, fixed), 0.55, 1e-9);
+  EXPECT_NEAR(CalcCurrentSpeedScale(0.775, 0.5, fixed), 1.0, kTolerance);
+}
+
+TEST(CurrentSpeedScaleTest, LinearLawIsAlwaysSsmSafe) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> dist(0.0, 2.5);
+  std::uniform_real_distribution<double> speed(0.0, 2.0);
+  for (const auto rule : {HumanSpeedRule::kFixed, HumanSpeedRule::kIso13855}) {
+    for (const auto law : {ScalingLaw::kLinear, ScalingLaw::kExact}) {
+      SsmOptions options;
+      options.human_speed_rule = rule;
+      options.scaling_law = law;
+      const double d_stop = CalcProtectiveSeparation(0.0, options);
+      for (int i = 0; i < 2000; ++i) {
+        const double d = dist(rng);
+        const double v_nom = speed(rng);
+        const double alpha = CalcCurrentSpeedScale(d, v_nom, options);
+        ASSERT_GE(alpha, 0.0);
+        ASSERT_LE(alpha, 1.0);
+        if (alpha > 0.0) {
+          EXPECT_LE(CalcProtectiveSeparation(alpha * v_nom, options), d + 1e-12)
+              << HumanSpeedRuleToString(rule) << " " << ScalingLawToString(law) << " d = " << d
+              << " v_nom = " << v_nom;
+        } else {
+          EXPECT_LT(d, CalcProtectiveSeparation(0.0, options) + 1e-9);
+        }
+        if (d > d_stop + 1e-9 && v_nom > 0.0) {
+          EXPECT_GT(alpha, 0.0);
+        }
+        if (rule == HumanSpeedRule::kFixed && law == ScalingLaw::kLinear) {
+          // The chord lies above the convex S_p: linear is never faster than exact.
+          SsmOptions exact = options;
+          exact.scaling_law = ScalingLaw::kExact;
+          EXPECT_LE(alpha, CalcCurrentSpeedScale(d, v_nom, exact) + 1e-12);
+        }
+      }
+    }
+  }
+}
+
+TEST(CurrentSpeedScaleTest, Iso13855LinearChordIsBisectedDown) {
+  // With v_nom = 1 m/s: d_stop = 0.34, d_full = 1.27. At d = 0.5 the chord gives
+  // alpha = 0.16/0.93 = 0.172, speed 0.172 m/s with S_p(0.172) = 0.5 (plateau): safe, kept.
+  // At d = 0.45 the chord gives 0.118 with S_p = 0.4592 > 0.45: must be cut.
+  const SsmOptions iso;
+  const double chord = (0.45 - 0.34) / (1.27 - 0.34);
+  EXPECT_GT(CalcProtectiveSeparation(chord, iso), 0.45);
+  const double alpha = CalcCurrentSpeedScale(0.45, 1.0, iso);
+  EXPECT_LT(alpha, chord);
+  EXPECT_LE(CalcProtectiveSeparation(alpha, iso), 0.45 + 1e-12);
+  EXPECT_NEAR(alpha, CalcAllowedSpeed(0.45, iso), 1e-9);  // bisected to the largest safe
+}
+
+TEST(RateLimitTest, LimitsBothDirections) {
+  EXPECT_NEAR(RateLimitSpeedScale(0.2, 1.0, 0.1, 0.5, 10.0), 0.25, kTolerance);
+  EXPECT_NEAR(RateLimitSpeedScale(0.9, 1.0, 0.4, 0.5, 10.0), 1.0, kTolerance);
+  EXPECT_NEAR(RateLimitSpeedScale(1.0, 0.0, 0.01, 0.5, 10.0), 0.9, kTolerance);
+  EXPECT_EQ(RateLimitSpeedScale(1.0, 0.0, 0.01, 0.5, std::numeric_limits<double>::infinity()), 0.0);
+  EXPECT_EQ(RateLimitSpeedScale(0.3, 0.0, 0.0, 0.5, std::numeric_limits<double>::infinity()), 0.3);
+}
+
+// One robot capsule along z at x = 0 moving +x at speed v, one human sphere on the x axis.
+struct OneArm {
+  std::vector<Capsule> robot{{Vector3d(0, 0, 0), Vector3d(0, 0, 1), 0.05}};
+  std::vector<CapsuleVelocity> velocity{{Vector3d(0, 0, 0), Vector3d(0, 0, 0)}};
+  std::vector<CapsuleVelocity> nominal{{Vector3d(1, 0, 0), Vector3d(1, 0, 0)}};
+  std::vector<Capsule> human{{Vector3d(1, 0, 0.5), Vector3d(1, 0, 0.5), 0.1}};
+};
+
+TEST(AssessSsmTest, DirectedSpeedOfClosestPairAndAlpha) {
+  OneArm arm;
+  const SsmOptions fixed = FixedRule(1.6);
+  // The closest robot point is (0, 0, 0.5), moving (0.6, 0.8, 0) m/s: v_dir = 0.6.
+  arm.velocity[0] = {Vector3d(0.6, 0.8, 0), Vector3d(0.6, 0.8, 0)};
+  const SsmAssessment a = AssessSsm(arm.robot, arm.velocity, arm.nominal, arm.human, fixed);
+  EXPECT_NEAR(a.min_separation, 0.85, kTolerance);
+  EXPECT_EQ(a.robot_index, 0);
+  EXPECT_EQ(a.human_index, 0);
+  EXPECT_NEAR(a.directed_speed, 0.6, kTolerance);
+  const double s_p = CalcProtectiveSeparation(0.6, fixed);
+  EXPECT_NEAR(a.protective_separation, s_p, kTolerance);
+  EXPECT_EQ(a.violation, 0.85 < s_p);
+  EXPECT_NEAR(a.max_violation_depth, s_p - 0.85, kTolerance);
+  EXPECT_NEAR(a.max_robot_speed, 1.0, kTolerance);
+  EXPECT_NEAR(a.alpha_now, CalcCurrentSpeedScale(0.85, 1.0, fixed), kTolerance);
+  EXPECT_NEAR(a.resume_clearance, 0.85 - CalcProtectiveSeparation(0.3, fixed), kTolerance);
+  ASSERT_EQ(a.min_separation_by_human.size(), 1u);
+}
+
+TEST(AssessSsmTest, InterpolatesEndPointVelocities) {
+  OneArm arm;
+  // Rotating about the base: the top moves at 1 m/s, the middle at 0.5 m/s toward the human.
+  arm.velocity[0] = {Vector3d::Zero(), Vector3d(1, 0, 0)};
+  const SsmAssessment a = AssessSsm(arm.robot, arm.velocity, arm.nominal, arm.human, SsmOptions{});
+  EXPECT_NEAR(a.directed_speed, 0.5, kTolerance);
+}
+
+TEST(AssessSsmTest, RejectsSizeMismatch) {
+  OneArm arm;
+  arm.velocity.clear();
+  EXPECT_THROW(AssessSsm(arm.robot, arm.velocity, arm.nominal, arm.human, SsmOptions{}),
+               std::invalid_argument);
+}
+
+ControllerInput MakeInput(const OneArm& arm, double t, double dt, double alpha) {
+  ControllerInput input;
+  input.t = t;
+  input.dt = dt;
+  input.robot.capsules = arm.robot;
+  input.robot.nominal_velocity = arm.nominal;
+  input.robot.velocity = {{alpha * arm.nominal[0].v0, alpha * arm.nominal[0].v1}};
+  input.robot.alpha = alpha;
+  input.robot.max_alpha_decrease_rate = 10.0;
+  input.human.t_observed = t;
+  input.human.current = arm.human;
+  return input;
+}
+
+TEST(ControllerTest, NoneKeepsFullSpeedButReportsViolations) {
+  ControllerOptions options;
+  options.mode = ControllerMode::kNone;
+  auto controller = MakeSafetyController(options);
+  EXPECT_EQ(controller->mode(), ControllerMode::kNone);
+  OneArm arm;
+  arm.human[0].p0 = arm.human[0].p1 = Vector3d(0.3, 0, 0.5);  // d = 0.15
+  const ControllerOutput out = controller->Update(MakeInput(arm, 0.0, 0.01, 1.0));
+  EXPECT_EQ(out.alpha, 1.0);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+  EXPECT_TRUE(out.ssm.violation);
+  EXPECT_EQ(out.alpha_now, 0.0);
+  EXPECT_TRUE(controller->stop_events().empty());
+}
+
+TEST(ControllerTest, RejectsInvalidOptionsAndInput) {
+  ControllerOptions options;
+  options.ssm.reaction_time = -1.0;
+  EXPECT_THROW(MakeSafetyController(options), std::invalid_argument);
+  auto controller = MakeSafetyController(ControllerOptions{});
+  OneArm arm;
+  EXPECT_THROW(controller->Update(MakeInput(arm, 0.0, 0.0, 1.0)), std::invalid_argument);
+}
+
+TEST(ControllerTest, ReactiveScalesStopsHoldsAndResumes) {
+  const ControllerOptions options;  // rule iso13855, linear law
+  auto controller = MakeSafetyController(options);
+  OneArm arm;
+  constexpr double kDt = 0.01;
+  double t = 0.0;
+  double alpha = 1.0;
+  auto step = [&](double human_x) {
+    arm.human[0].p0 = arm.human[0].p1 = Vector3d(human_x, 0, 0.5);
+    const ControllerOutput out = controller->Update(MakeInput(arm, t, kDt, alpha));
+    alpha = out.alpha;
+    t += kDt;
+    return out;
+  };
+  // Far away: nominal.
+  ControllerOutput out = step(3.0);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+  EXPECT_EQ(out.alpha, 1.0);
+  // The human walks in at 0.5 m/s to d = 0.775 (human at x = 0.925): the robot slows down
+  // without ever violating SSM, since alpha is chosen for the separation one step later.
+  double x = 3.0;
+  while (x > 0.925 + 1e-9) {
+    x = std::max(0.925, x - 0.5 * kDt);
+    out = step(x);
+    ASSERT_FALSE(out.ssm.violation) << "x = " << x;
+    ASSERT_FALSE(out.stop_triggered) << "x = " << x;
+  }
+  for (int i = 0; i < 10; ++i) out = step(0.925);
+  EXPECT_EQ(out.state, ControllerState::kScaled);
+  // alpha_now for d = 0.775 less (2.0 + 1.0) m/s * 0.01 s of closing, rule iso13855.
+  const double expected_alpha = CalcCurrentSpeedScale(0.775 - 0.03, 1.0, options.ssm);
+  EXPECT_NEAR(out.alpha_now, expected_alpha, 1e-12);
+  EXPECT_NEAR(out.alpha, expected_alpha, 1e-12);
+  EXPECT_GT(expected_alpha, 0.3);
+  EXPECT_LT(expected_alpha, 0.6);
+  // The human steps within S_p(0) = 0.34 m: stop, brake at 10/s, hold.
+  const double alpha_trigger = out.alpha;
+  out = step(0.4);  // d = 0.25
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(out.state, ControllerState::kProtectiveStop);
+  EXPECT_NEAR(out.alpha, alpha_trigger - 0.1, 1e-12);
+  const double t_trigger = t - kDt;
+  const int braking_steps = static_cast<int>(std::ceil(alpha_trigger / 0.1 - 1e-9));
+  for (int i = 1; i < braking_steps; ++i) {
+    out = step(0.4);
+    EXPECT_EQ(out.state,
+              i + 1 == braking_steps ? ControllerState::kHold : ControllerState::kProtectiveStop);
+  }
+  EXPECT_EQ(out.state, ControllerState::kHold);
+  EXPECT_EQ(out.alpha, 0.0);
+  ASSERT_EQ(controller->stop_events().size(), 1u);
+  const StopEvent& event = controller->stop_events()[0];
+  EXPECT_EQ(event.cause, StopCause::kCurrentViolation);
+  EXPECT_NEAR(event.t_trigger, t_trigger, 1e-12);
+  EXPECT_NEAR(event.separation, 0.25, 1e-12);
+  ASSERT_TRUE(event.t_standstill.has_value());
+  EXPECT_NEAR(*event.t_standstill, t_trigger + (braking_steps - 1) * kDt, 1e-9);
+  EXPECT_FALSE(event.stop_model_exceeded);
+  // Braking distance: the speeds alpha_trigger, alpha_trigger - 0.1, ... over 0.01 s each.
+  double braking_distance = 0.0;
+  for (int i = 0; i < braking_steps; ++i) braking_distance += (alpha_trigger - 0.1 * i) * kDt;
+  EXPECT_NEAR(event.braking_distance, braking_distance, 1e-12);
+  EXPECT_NEAR(event.robot_speed, alpha_trigger, 1e-12);
+  // Still close: hold.
+  for (int i = 0; i < 50; ++i) out = step(0.4);
+  EXPECT_EQ(out.state, ControllerState::kHold);
+  // Far away the resume condition d >= S_p(0.3 v_nom) + 0.05 holds: released once it has held
+  // for 0.3 s (30 steps), then alpha ramps up at 0.5/s.
+  int steps_to_resume = 0;
+  do {
+    out = step(3.0);
+    ++steps_to_resume;
+  } while (!out.resumed && steps_to_resume < 100);
+  EXPECT_EQ(steps_to_resume, 30);
+  EXPECT_EQ(out.state, ControllerState::kScaled);
+  EXPECT_NEAR(out.alpha, 0.005, 1e-12);
+  ASSERT_TRUE(controller->stop_events()[0].t_resume.has_value());
+  for (int i = 0; i < 199; ++i) out = step(3.0);
+  EXPECT_NEAR(out.alpha, 1.0, 1e-9);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+}
+
+TEST(ControllerTest, ReactiveStopsOnContact) {
+  auto controller = MakeSafetyController(ControllerOptions{});
+  OneArm arm;
+  arm.human[0].p0 = arm.human[0].p1 = Vector3d(3, 0, 0.5);
+  ControllerInput input = MakeInput(arm, 0.0, 0.01, 1.0);
+  input.robot.human_contact = true;
+  const ControllerOutput out = controller->Update(input);
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(controller->stop_events().back().cause, StopCause::kContact);
+}
+
+}  // namespace
+}  // namespace foresight::sim
