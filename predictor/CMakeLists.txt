@@ -2,7 +2,8 @@
 # tested on its own; foresight::predictor is all of them.
 #   motion  : archive reading, skeleton, rotations, forward kinematics, datasets and windows
 #   metrics : the evaluation metrics (KDE NLL, CRPS, coverage, MAE, ADE/FDE/APD)
-#   gp      : the batched sparse-variational LMC GP, training, forecasting, model files
+#   gp      : the batched sparse-variational LMC GP and its training
+#   forecast: model files, forecasts, samples and occupancy (positions) from a trained model
 
 # foresight_component(<name> <public deps...>): a static library from src/<name>/*.cc.
 function(foresight_component name)
@@ -26,7 +27,10 @@ target_compile_definitions(foresight_motion PRIVATE
 foresight_component(metrics foresight_motion OpenMP::OpenMP_CXX)
 foresight_component(gp foresight_motion OpenMP::OpenMP_CXX)
 target_link_libraries(foresight_gp PRIVATE ZLIB::ZLIB)
+foresight_component(forecast foresight_gp foresight_motion)
+target_link_libraries(foresight_forecast PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
 
 add_library(foresight_predictor INTERFACE)
-target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_metrics)
+target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_forecast
+                                                        foresight_metrics)
 add_library(foresight::predictor ALIAS foresight_predictor)

@@ -27,10 +27,16 @@ endfunction()
 foresight_add_tests(predictor/motion foresight::motion)
 foresight_add_tests(predictor/metrics foresight::metrics)
 foresight_add_tests(predictor/gp foresight::gp)
+foresight_add_tests(predictor/forecast foresight::forecast)
 foresight_add_tests(sim foresight::sim)
 foresight_add_tests(cli foresight::sim)
 
 # CLI end-to-end tests drive the real executable.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+endif()
+
+# The model-file test re-seals corrupted files with zlib's CRC-32.
+if(TARGET predictor_forecast_forecast_test)
+  target_link_libraries(predictor_forecast_forecast_test PRIVATE ZLIB::ZLIB)
 endif()

@@ -5,6 +5,10 @@ namespace foresight::cli {
 
 void SetupAllCommands(CLI::App& app) {
   SetupInfoCommand(app);
+  SetupTrainCommand(app);
+  SetupPredictCommand(app);
+  SetupValidateCommand(app);
+  SetupRunCommand(app);
 }
 
 }  // namespace foresight::cli

@@ -6,6 +6,10 @@
 namespace foresight::cli {
 
 void SetupInfoCommand(CLI::App& app);
+void SetupTrainCommand(CLI::App& app);
+void SetupPredictCommand(CLI::App& app);
+void SetupValidateCommand(CLI::App& app);
+void SetupRunCommand(CLI::App& app);
 
 /// Calls every Setup*Command above.
 void SetupAllCommands(CLI::App& app);

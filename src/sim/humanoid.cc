@@ -73,6 +73,8 @@ std::string MakeHumanoidMjcf(const Skeleton& skeleton, const HumanoidMjcfOptions
           << Num(bone.radius) << "\"";
     }
     out << " contype=\"" << options.contype << "\" conaffinity=\"" << options.conaffinity
+        << "\" solref=\"" << options.solref << "\" solimp=\"" << options.solimp
+        << "\" solmix=\"1000"
         << "\" rgba=\"" << options.rgba << "\" group=\"1\"/>\n</body>\n";
   }
   return out.str();

@@ -79,11 +79,18 @@ HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
       heading_prev = heading;
     }
     if ((f - start_frame) % 2 != 0) continue;
+    // The archive's Rodrigues matrices (with their float32 epsilon) are kept as they are for
+    // keyframes, so keyframe poses equal the predictor's FK; interpolation uses the normalised
+    // quaternions (rigid bones in between).
+    std::array<Matrix3d, kNumJoints> R_PJ;
     std::array<Quaterniond, kNumJoints> q_PJ;
+    R_PJ[0] = Matrix3d::Identity();
     q_PJ[0] = Quaterniond::Identity();
     for (int j = 1; j < kNumJoints; ++j) {
-      q_PJ[j] = Quaterniond(ExpmapToRotation(motion.values.col(f).segment<3>(3 + 3 * j)));
+      R_PJ[j] = ExpmapToRotation(motion.values.col(f).segment<3>(3 + 3 * j));
+      q_PJ[j] = Quaterniond(R_PJ[j]).normalized();
     }
+    keyframe_R_PJ_.push_back(R_PJ);
     keyframe_q_PJ_.push_back(q_PJ);
     if (options.apply_root_motion) {
       keyframe_heading_.push_back(unwrapped);
@@ -101,11 +108,9 @@ HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
   hip_height_ = options.foot_clearance - (min_z - options.position.z());
 }
 
-void HumanReplay::CalcPoseFrom(const std::array<Quaterniond, kNumJoints>& q_PJ, double heading,
+void HumanReplay::CalcPoseFrom(const std::array<Matrix3d, kNumJoints>& R_PJ, double heading,
                                const Vector3d& T_A, double t, HumanPose* pose) const {
   const Skeleton& skeleton = H36mSkeleton();
-  std::array<Matrix3d, kNumJoints> R_PJ;
-  for (int j = 0; j < kNumJoints; ++j) R_PJ[j] = q_PJ[j].toRotationMatrix();
   CalcForwardKinematics(skeleton, R_PJ, KinematicsOptions{}, &fk_);
   // X_WA = Trans(position + hip_height z) RotZ(yaw) R_WA0; X_AH = [RotY(heading), T_A].
   const Matrix3d R_WA =
@@ -121,7 +126,7 @@ void HumanReplay::CalcPoseFrom(const std::array<Quaterniond, kNumJoints>& q_PJ, 
 
 void HumanReplay::CalcKeyframePose(int k, HumanPose* pose) const {
   FORESIGHT_THROW_UNLESS(k >= 0 && k < num_keyframes());
-  CalcPoseFrom(keyframe_q_PJ_[k], keyframe_heading_[k], keyframe_root_T_[k], k * kKeyframeDt,
+  CalcPoseFrom(keyframe_R_PJ_[k], keyframe_heading_[k], keyframe_root_T_[k], k * kKeyframeDt,
                pose);
 }
 
@@ -135,18 +140,18 @@ void HumanReplay::CalcPose(double t, HumanPose* pose) const {
     pose->t = clamped;
     return;
   }
-  std::array<Quaterniond, kNumJoints> q_PJ;
-  for (int j = 0; j < kNumJoints; ++j) q_PJ[j] = keyframe_q_PJ_[k][j].slerp(u, keyframe_q_PJ_[k + 1][j]);
+  std::array<Matrix3d, kNumJoints> R_PJ;
+  for (int j = 0; j < kNumJoints; ++j) {
+    R_PJ[j] = keyframe_q_PJ_[k][j].slerp(u, keyframe_q_PJ_[k + 1][j]).toRotationMatrix();
+  }
   const double heading = (1 - u) * keyframe_heading_[k] + u * keyframe_heading_[k + 1];
   const Vector3d T_A = (1 - u) * keyframe_root_T_[k] + u * keyframe_root_T_[k + 1];
-  CalcPoseFrom(q_PJ, heading, T_A, clamped, pose);
+  CalcPoseFrom(R_PJ, heading, T_A, clamped, pose);
 }
 
 std::vector<Matrix3d> HumanReplay::KeyframeRotations(int k) const {
   FORESIGHT_THROW_UNLESS(k >= 0 && k < num_keyframes());
-  std::vector<Matrix3d> R_PJ(kNumJoints);
-  for (int j = 0; j < kNumJoints; ++j) R_PJ[j] = keyframe_q_PJ_[k][j].toRotationMatrix();
-  return R_PJ;
+  return std::vector<Matrix3d>(keyframe_R_PJ_[k].begin(), keyframe_R_PJ_[k].end());
 }
 
 void HumanReplay::ApplyToMocap(const Scene& scene, const HumanPose& pose, mjData* d) {
@@ -155,7 +160,7 @@ void HumanReplay::ApplyToMocap(const Scene& scene, const HumanPose& pose, mjData
     const int mocap = scene.index().human_bone_mocap[i];
     const int P = bones[i].parent_joint;
     PositionToMj(pose.p_WJ.col(P), d->mocap_pos + 3 * mocap);
-    QuaternionToMj(Quaterniond(pose.R_WJ[P]), d->mocap_quat + 4 * mocap);
+    QuaternionToMj(Quaterniond(pose.R_WJ[P]).normalized(), d->mocap_quat + 4 * mocap);
   }
 }
 

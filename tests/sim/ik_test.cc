@@ -1,9 +1,9 @@
 // Tests src/sim/ik.cc: damped-least-squares IK reaches reachable TCP targets to < 1 mm.
 #include "foresight/sim/ik.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "foresight/sim/mujoco_eigen.h"
 #include "mujoco_fixture.h"
@@ -41,8 +41,9 @@ TEST_F(IkTest, ReachesTargetsGeneratedFromReachableJointAngles) {
 TEST_F(IkTest, TopDownGraspOverTheTable) {
   Scene scene;
   MjDataPtr scratch = scene.MakeScratchData();
-  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.5, 0.2, 0.95), Eigen::Vector3d(0.5, -0.2, 0.95),
-                                   Eigen::Vector3d(0.35, 0.35, 0.85)}) {
+  for (const Eigen::Vector3d& p :
+       {Eigen::Vector3d(0.5, 0.2, 0.95), Eigen::Vector3d(0.5, -0.2, 0.95),
+        Eigen::Vector3d(0.35, 0.35, 0.85)}) {
     const IkResult r = SolveTcpPositionIk(scene, scratch.get(), p, Panda().q_ready);
     EXPECT_LT(r.position_error, kReachTolerance);
     EXPECT_LT(r.axis_error, 0.01);  // rad

@@ -3,13 +3,17 @@
 // masses are those of safety.md 9.1.
 #include "foresight/sim/scene.h"
 
-#include <random>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <random>
+
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
 #include "foresight/predictor/skeleton.h"
 #include "foresight/sim/humanoid.h"
 #include "foresight/sim/mujoco_eigen.h"
@@ -50,9 +54,11 @@ TEST_F(SceneTest, WorkCellCompilesWithNamedParts) {
 }
 
 TEST_F(SceneTest, BadMjcfIsAnInputErrorWithMuJoCosMessage) {
-  EXPECT_THAT([] { CompileMjcf("<mujoco><worldbody><geom type='nonsense'/></worldbody></mujoco>",
-                               "bad.xml"); },
-              ::testing::ThrowsMessage<InputError>(HasSubstr("bad.xml: MuJoCo:")));
+  EXPECT_THAT(
+      [] {
+        CompileMjcf("<mujoco><worldbody><geom type='nonsense'/></worldbody></mujoco>", "bad.xml");
+      },
+      ::testing::ThrowsMessage<InputError>(HasSubstr("bad.xml: MuJoCo:")));
 }
 
 TEST_F(SceneTest, InvalidOptionsAreRejected) {
@@ -92,8 +98,8 @@ TEST_F(SceneTest, HumanRadiiFollowTheSafetyTable) {
   // foot 0.06, head 0.12.
   for (const HumanBone& bone : HumanBones()) {
     const std::map<std::string, double> expected = {
-        {"torso", 0.22},  {"upper_arm", 0.10}, {"forearm", 0.066}, {"hand", 0.10},
-        {"thigh", 0.09},  {"shank", 0.07},     {"foot", 0.06},     {"head", 0.12}};
+        {"torso", 0.22}, {"upper_arm", 0.10}, {"forearm", 0.066}, {"hand", 0.10},
+        {"thigh", 0.09}, {"shank", 0.07},     {"foot", 0.06},     {"head", 0.12}};
     if (expected.count(bone.part)) {
       EXPECT_EQ(bone.radius, expected.at(bone.part)) << bone.name;
     }
@@ -149,8 +155,8 @@ TEST_F(SceneTest, PandaDhKinematicsMatchesMujoco) {
     }
     // Flange: 0.107 m along z7; TCP: 0.1034 m further along z of the hand.
     const Eigen::Isometry3d X_RF = CalcPandaFlangePose(q);
-    EXPECT_TRUE(CompareMatrices(X_RF.translation(),
-                                X_RL[7] * Eigen::Vector3d(0, 0, 0.107), kFkTolerance));
+    EXPECT_TRUE(
+        CompareMatrices(X_RF.translation(), X_RL[7] * Eigen::Vector3d(0, 0, 0.107), kFkTolerance));
     const Eigen::Vector3d p_WT(d->site_xpos + 3 * scene.index().robot_tcp_site);
     EXPECT_TRUE(CompareMatrices(p_WT, X_WR * CalcPandaTcpPosition(q), kFkTolerance));
     EXPECT_NEAR((CalcPandaTcpPosition(q) - X_RF.translation()).norm(), 0.1034, 1e-12);
@@ -161,8 +167,8 @@ TEST_F(SceneTest, PandaDhAtZeroIsTheKnownStretchedPose) {
   // Closed form at q = 0 (safety.md 9.1 table): the arm stands straight up with the elbow and
   // wrist offsets; flange at x = 0.088, z = 0.333 + 0.316 + 0.384 - 0.107.
   const Eigen::Vector3d p_RF = CalcPandaFlangePose(PandaVector::Zero()).translation();
-  EXPECT_TRUE(CompareMatrices(p_RF, Eigen::Vector3d(0.088, 0, 0.333 + 0.316 + 0.384 - 0.107),
-                              1e-12));
+  EXPECT_TRUE(
+      CompareMatrices(p_RF, Eigen::Vector3d(0.088, 0, 0.333 + 0.316 + 0.384 - 0.107), 1e-12));
 }
 
 TEST_F(SceneTest, PandaLimitsAndMassesAreTheTable) {
@@ -203,6 +209,22 @@ TEST_F(SceneTest, ServosTrackAMovingCommandTightly) {
   }
   EXPECT_LT(max_error, 0.01);  // rad
   ExpectNoDataWarnings(d);
+}
+
+TEST_F(SceneTest, ModelsFolderHoldsTheGeneratedMjcf) {
+  const std::filesystem::path models = std::filesystem::path(FORESIGHT_MODELS_DIR);
+  const bool update = std::getenv("FORESIGHT_UPDATE_MODELS") != nullptr &&
+                      std::string(std::getenv("FORESIGHT_UPDATE_MODELS")) == "1";
+  for (const auto& [name, xml] : MakeModelFiles()) {
+    SCOPED_TRACE(name);
+    MjModelPtr model = CompileMjcf(xml, name);  // every file compiles on its own
+    ASSERT_NE(model, nullptr);
+    if (update) WriteFileAtomically(models / name, xml);
+    ASSERT_TRUE(std::filesystem::exists(models / name))
+        << "run this test with FORESIGHT_UPDATE_MODELS=1 to write models/" << name;
+    EXPECT_EQ(ReadFile(models / name), xml)
+        << "models/" << name << " is stale: rerun this test with FORESIGHT_UPDATE_MODELS=1";
+  }
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "common/test_util.h"
+#include "foresight/predictor/skeleton.h"
 
 namespace foresight::sim {
 namespace {
@@ -293,6 +294,43 @@ TEST(MinSeparationTest, EmptySetsGiveInfinity) {
   const SeparationResult r = CalcMinSeparation(robot, {});
   EXPECT_TRUE(std::isinf(r.min_separation));
   EXPECT_EQ(r.robot_index, -1);
+}
+
+}  // namespace
+}  // namespace foresight::sim
+
+namespace foresight::sim {
+namespace {
+
+TEST(HumanPartTest, JointIdsNameTheSkeletonsJoints) {
+  const Skeleton& skeleton = H36mSkeleton();
+  auto name = [&](int j) { return skeleton.name.at(j); };
+  const auto table = HumanPartTable();
+  auto row = [&](HumanPart part) { return table[static_cast<int>(part)]; };
+  EXPECT_EQ(name(row(HumanPart::kHead).joint_from), "Head");
+  EXPECT_EQ(name(row(HumanPart::kTorso).joint_from), "Hips");
+  EXPECT_EQ(name(row(HumanPart::kTorso).joint_to), "Neck");
+  for (const char* side : {"Left", "Right"}) {
+    const bool left = std::string(side) == "Left";
+    const auto upper = row(left ? HumanPart::kLeftUpperArm : HumanPart::kRightUpperArm);
+    const auto fore = row(left ? HumanPart::kLeftForearm : HumanPart::kRightForearm);
+    const auto hand = row(left ? HumanPart::kLeftHand : HumanPart::kRightHand);
+    const auto thigh = row(left ? HumanPart::kLeftThigh : HumanPart::kRightThigh);
+    const auto shank = row(left ? HumanPart::kLeftShank : HumanPart::kRightShank);
+    const auto foot = row(left ? HumanPart::kLeftFoot : HumanPart::kRightFoot);
+    const std::string s = side;
+    EXPECT_EQ(name(upper.joint_from), s + "Arm");
+    EXPECT_EQ(name(upper.joint_to), s + "ForeArm");
+    EXPECT_EQ(name(fore.joint_from), s + "ForeArm");
+    EXPECT_EQ(name(fore.joint_to), s + "Hand");
+    EXPECT_EQ(name(hand.joint_from), s + "Hand");
+    EXPECT_EQ(name(thigh.joint_from), s + "UpLeg");
+    EXPECT_EQ(name(thigh.joint_to), s + "Leg");
+    EXPECT_EQ(name(shank.joint_from), s + "Leg");
+    EXPECT_EQ(name(shank.joint_to), s + "Foot");
+    EXPECT_EQ(name(foot.joint_from), s + "Foot");
+    EXPECT_EQ(name(foot.joint_to), s + "ToeBase");
+  }
 }
 
 }  // namespace

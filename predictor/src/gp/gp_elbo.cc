@@ -46,8 +46,9 @@ GpWorkspace::GpWorkspace(const GpConfig& config, int max_batch_in) : max_batch(m
   r2.assign(S, MatrixXd::Zero(M, B));
   zz.assign(S, MatrixXd::Zero(M, M));
   r2zz.assign(S, MatrixXd::Zero(M, M));
-  for (auto* v : {&a, &t, &phi, &chi}) v->assign(L, MatrixXd::Zero(M, B));
-  for (auto* v : {&chol, &phizz, &chizz, &q, &kinv}) v->assign(L, MatrixXd::Zero(M, M));
+  for (auto* v : {&a, &phi, &chi}) v->assign(L, MatrixXd::Zero(M, B));
+  zacc.assign(S, MatrixXd::Zero(M, B));
+  for (auto* v : {&chol, &rinv, &phizz, &chizz, &q, &kinv}) v->assign(L, MatrixXd::Zero(M, M));
   g_uf = MatrixXd::Zero(M, B);
   for (auto* s : {&s1, &s2, &s3, &s4, &s5}) *s = MatrixXd::Zero(M, M);
   mu_bar = MatrixXd::Zero(F, B);
@@ -92,8 +93,9 @@ int CholeskyWithRetries(Eigen::Ref<MatrixXd> A, double retry_jitter, int max_ret
   return CholeskyInPlace(A, scratch, retry_jitter, max_retries);
 }
 
-bool NaturalToMeanChol(const Eigen::Ref<const VectorXd>& h, const Eigen::Ref<const MatrixXd>& Lambda,
-                       Eigen::Ref<VectorXd> m, Eigen::Ref<MatrixXd> C) {
+bool NaturalToMeanChol(const Eigen::Ref<const VectorXd>& h,
+                       const Eigen::Ref<const MatrixXd>& Lambda, Eigen::Ref<VectorXd> m,
+                       Eigen::Ref<MatrixXd> C) {
   const Index M = Lambda.rows();
   MatrixXd work = Lambda.reverse();
   MatrixXd scratch(M, M);
@@ -142,8 +144,9 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
                  x_sqnorm.transpose().array();
     r2 = r2.cwiseMax(0.0);
     ws->zz[s].noalias() = Z.transpose() * Z;
-    ws->r2zz[s].array() = ((-2.0 * ws->zz[s].array()).colwise() + ws->z_sqnorm[s].array()).rowwise() +
-                          ws->z_sqnorm[s].transpose().array();
+    ws->r2zz[s].array() =
+        ((-2.0 * ws->zz[s].array()).colwise() + ws->z_sqnorm[s].array()).rowwise() +
+        ws->z_sqnorm[s].transpose().array();
     ws->r2zz[s] = ws->r2zz[s].cwiseMax(0.0);
     ws->r2zz[s].diagonal().setZero();
   }
@@ -160,13 +163,13 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     }
     const double c = v.c()(l);
     auto A = ws->a[l].leftCols(B);
-    auto T = ws->t[l].leftCols(B);
+    auto Kuf = ws->g_uf.leftCols(B);
     auto phi = ws->phi[l].leftCols(B);
     auto chi = ws->chi[l].leftCols(B);
     const auto cross = ws->cross[s].leftCols(B);
     internal::EvalStationary(config.kernel, sc, ell, ws->r2[s].leftCols(B), phi, chi);
-    A = sc * phi;
-    if (lin != 0.0) A += lin * cross;
+    Kuf = sc * phi;
+    if (lin != 0.0) Kuf += lin * cross;
     internal::EvalStationary(config.kernel, sc, ell, ws->r2zz[s], ws->phizz[l], ws->chizz[l]);
     MatrixXd& R = ws->chol[l];
     R = sc * ws->phizz[l];
@@ -184,9 +187,21 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     status.cholesky_retries += tries > 0 ? 1 : 0;
     const auto C = v.C(static_cast<int>(l));
     const auto m = v.m().col(l);
-    R.triangularView<Lower>().solveInPlace(A);  // A = R⁻¹ K_uf
+    // R⁻¹ explicitly (M³/3): the M x B products below are then plain GEMMs, which Eigen runs
+    // much faster than triangular solves with many right-hand sides.
+    MatrixXd& Rinv = ws->rinv[l];
+    Rinv.setIdentity();
+    R.triangularView<Lower>().solveInPlace(Rinv);
     auto qn = ws->tmp_b.head(B);
-    qn = A.colwise().squaredNorm().transpose();
+    if (whitened) {
+      A.noalias() = Rinv * Kuf;  // A = R⁻¹ K_uf
+      qn = A.colwise().squaredNorm().transpose();
+    } else {
+      MatrixXd& Kinv = ws->kinv[l];
+      Kinv.noalias() = Rinv.transpose() * Rinv;
+      A.noalias() = Kinv * Kuf;  // α = K⁻¹ K_uf
+      qn = Kuf.cwiseProduct(A).colwise().sum().transpose();
+    }
     auto mu = ws->latent_mean.row(l).head(B);
     double log_det_c = 0.0;
     for (Index i = 0; i < M; ++i) log_det_c += std::log(std::abs(C(i, i)));
@@ -197,8 +212,7 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
       for (Index j = 0; j < M; ++j) c_sqnorm += C.col(j).tail(M - j).squaredNorm();
       ws->kl(l) = 0.5 * (c_sqnorm + m.squaredNorm() - static_cast<double>(M) - 2.0 * log_det_c);
     } else {
-      R.transpose().triangularView<Upper>().solveInPlace(A);  // α = K⁻¹ K_uf
-      auto delta = ws->tmp_m;
+      Eigen::VectorXd& delta = ws->tmp_m;
       delta = m.array() - c;
       mu.noalias() = delta.transpose() * A;
       mu.array() += c;
@@ -211,6 +225,7 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
                          2.0 * log_det_r - 2.0 * log_det_c);
     }
     kl_sum += ws->kl(l);
+    auto T = ws->g_uf.leftCols(B);  // K_uf is no longer needed
     T.noalias() = C.transpose().triangularView<Upper>() * A;
     auto var = ws->latent_var.row(l).head(B);
     var = (sc + config.jitter_f) - qn.transpose().array();
@@ -285,14 +300,14 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     const auto m = v.m().col(l);
     const MatrixXd& R = ws->chol[l];
     auto A = ws->a[l].leftCols(B);  // α when unwhitened
-    auto T = ws->t[l].leftCols(B);
+    const MatrixXd& Rinv = ws->rinv[l];
     auto phi = ws->phi[l].leftCols(B);
     auto chi = ws->chi[l].leftCols(B);
     const auto mub = mu_bar_latent.row(l);
     auto Guf = ws->g_uf.leftCols(B);
     MatrixXd& Q = ws->q[l];
     MatrixXd& Guu = ws->s4;
-    auto g = ws->tmp_m;
+    Eigen::VectorXd& g = ws->tmp_m;
     g.noalias() = A * mub.transpose();  // A μ̄ (α μ̄)
     Q.setZero();
     Q.selfadjointView<Lower>().rankUpdate(A);
@@ -314,28 +329,30 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
       Lh.diagonal().array() += 1.0;
       hh = g;
       hh.noalias() -= (2.0 * var_bar) * Q * m;
-      // Ā = m μ̄ᵀ + 2σ̄² (C T − A); K̄_uf = R⁻ᵀ Ā.
-      Guf.noalias() = C.triangularView<Lower>() * T;
-      Guf -= A;
-      Guf *= 2.0 * var_bar;
-      Guf.noalias() += m * mub;
-      R.transpose().triangularView<Upper>().solveInPlace(Guf);
-      // R̄ = −tril(K̄_uf Aᵀ); K̄_uu = sym(R⁻ᵀ Φ(Rᵀ R̄) R⁻¹) (Murray 2016).
-      ws->s1.noalias() = -Guf * A.transpose();
+      // Ā = m μ̄ᵀ + 2σ̄² (S − I) A, so K̄_uf = R⁻ᵀĀ = β μ̄ᵀ + P A with β = R⁻ᵀ m and
+      // P = 2σ̄² R⁻ᵀ (S − I): one GEMM.
+      ws->s2.noalias() = C.triangularView<Lower>() * C.transpose();  // S
+      ws->s2.diagonal().array() -= 1.0;                              // S − I
+      MatrixXd& P = ws->s3;
+      P.noalias() = (2.0 * var_bar) * Rinv.transpose() * ws->s2;
+      Eigen::VectorXd& beta = ws->tmp_m2;
+      beta.noalias() = Rinv.transpose() * m;
+      Guf.noalias() = P * A;
+      Guf.noalias() += beta * mub;
+      // R̄ = −tril(K̄_uf Aᵀ) with K̄_uf Aᵀ = β gᵀ + P Q (no M x B product needed);
+      // K̄_uu = sym(R⁻ᵀ Φ(Rᵀ R̄) R⁻¹) (Murray 2016).
+      ws->s1.noalias() = -P * Q;
+      ws->s1.noalias() -= beta * g.transpose();
       ws->s1.triangularView<Eigen::StrictlyUpper>().setZero();
       ws->s2.noalias() = R.transpose().triangularView<Upper>() * ws->s1;
       ws->s2.triangularView<Eigen::StrictlyUpper>().setZero();
       ws->s2.diagonal() *= 0.5;
-      R.transpose().triangularView<Upper>().solveInPlace(ws->s2);
-      ws->s2.transposeInPlace();
-      R.transpose().triangularView<Upper>().solveInPlace(ws->s2);
+      ws->s1.noalias() = Rinv.transpose() * ws->s2;
+      ws->s2.noalias() = ws->s1 * Rinv;
       Guu = 0.5 * (ws->s2 + ws->s2.transpose());
     } else {
-      MatrixXd& Kinv = ws->kinv[l];
-      Kinv.setIdentity();
-      R.triangularView<Lower>().solveInPlace(Kinv);
-      R.transpose().triangularView<Upper>().solveInPlace(Kinv);
-      auto delta = ws->tmp_m2;
+      const MatrixXd& Kinv = ws->kinv[l];
+      Eigen::VectorXd& delta = ws->tmp_m2;
       delta = m.array() - c;
       // β = K⁻¹ δ (in s5's first column; s5 is free until the kernel chain rule).
       auto beta_v = ws->s5.col(0);
@@ -383,10 +400,16 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     phi = Guf.cwiseProduct(chi);  // E (φ no longer needed)
     double l_bar = -2.0 / ell * DotAll(phi, r2);
     // Z̄ += 2 Z diag(E 1) + X (v Ḡ − 2E)ᵀ
-    auto e_rows = ws->tmp_m2;
+    Eigen::VectorXd& e_rows = ws->tmp_m2;
     e_rows = phi.rowwise().sum();
-    Guf = lin * Guf - 2.0 * phi;
-    Z_bar.noalias() += X * Guf.transpose();
+    // The X (v Ḡ − 2E)ᵀ part is summed over the latents of the set first: one GEMM per set.
+    auto zacc = ws->zacc[s].leftCols(B);
+    const bool first_of_set = config.shared_inducing ? l == 0 : true;
+    if (first_of_set) {
+      zacc = lin * Guf - 2.0 * phi;
+    } else {
+      zacc += lin * Guf - 2.0 * phi;
+    }
     Z_bar += 2.0 * (Z * e_rows.asDiagonal());
     // K_uu block (symmetric): Z̄ += 4 Z diag(Eu 1) + Z (2v Ḡ − 4 Eu).
     s_bar += DotAll(Guu, ws->phizz[l]);
@@ -408,6 +431,9 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
         gv.rho_v()(l) = v_bar * Logistic(v.rho_v()(l));
       }
     }
+  }
+  for (Index s = 0; s < S; ++s) {
+    gv.Z(static_cast<int>(s)).noalias() += X * ws->zacc[s].leftCols(B).transpose();
   }
   if (!grad_all.allFinite()) {
     status.ok = false;

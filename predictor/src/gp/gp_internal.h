@@ -1,9 +1,8 @@
 // Private helpers of the GP component: the stationary kernel shapes and their derivatives.
 #pragma once
 
-#include <cmath>
-
 #include <Eigen/Core>
+#include <cmath>
 
 #include "foresight/predictor/gp.h"
 
@@ -21,15 +20,15 @@ void EvalStationary(GpKernel kernel, double s, double ell, const R2& r2, Out1& p
   switch (kernel) {
     case GpKernel::kMatern32: {
       p = (3.0 * inv_l2 * r2.array()).sqrt();  // a
-      c = (-p).exp();                           // e
+      c = (-p).exp();                          // e
       p = (1.0 + p) * c;
       c *= -1.5 * s * inv_l2;
       break;
     }
     case GpKernel::kMatern52: {
-      p = (5.0 * inv_l2 * r2.array()).sqrt();  // a
-      c = (-p).exp();                           // e
-      c = (1.0 + p) * c;                        // (1 + a) e
+      p = (5.0 * inv_l2 * r2.array()).sqrt();          // a
+      c = (-p).exp();                                  // e
+      c = (1.0 + p) * c;                               // (1 + a) e
       p = c * (1.0 + p.square() / (3.0 * (1.0 + p)));  // (1 + a + a²/3) e
       c *= -(5.0 / 6.0) * s * inv_l2;
       break;

@@ -121,7 +121,8 @@ GpHyper CalcGpHyper(const GpConfig& config, const GpConstBlockView& view) {
     }
   }
   const double sigma0 = Softplus(view.rho_0()) + config.noise_floor;
-  hp.tau = view.rho_t().unaryExpr([&](double x) { return Softplus(x) + config.noise_floor + sigma0; });
+  hp.tau =
+      view.rho_t().unaryExpr([&](double x) { return Softplus(x) + config.noise_floor + sigma0; });
   return hp;
 }
 

@@ -24,8 +24,8 @@ GpPrediction::GpPrediction(const GpConfig& config) {
   psi = MatrixXd::Zero(F, L);
   noise_var = VectorXd::Zero(F);
   jitter_y = config.jitter_y;
-  for (auto* v : {&scratch_zx, &scratch_r2, &scratch_k, &scratch_phi, &scratch_chi,
-                  &scratch_omega_k}) {
+  for (auto* v :
+       {&scratch_zx, &scratch_r2, &scratch_k, &scratch_phi, &scratch_chi, &scratch_omega_k}) {
     *v = VectorXd::Zero(M);
   }
 }
@@ -103,9 +103,9 @@ GpPredictor::GpPredictor(const GpParameters& params)
       const Index s = config_.shared_inducing ? 0 : l;
       const auto Z = G.Z.middleCols(s * M, M);
       const MatrixXd zz = Z.transpose() * Z;
-      MatrixXd r2 = ((-2.0 * zz.array()).colwise() + G.z_sqnorm.segment(s * M, M).array())
-                        .rowwise() +
-                    G.z_sqnorm.segment(s * M, M).transpose().array();
+      MatrixXd r2 =
+          ((-2.0 * zz.array()).colwise() + G.z_sqnorm.segment(s * M, M).array()).rowwise() +
+          G.z_sqnorm.segment(s * M, M).transpose().array();
       r2 = r2.cwiseMax(0.0);
       r2.diagonal().setZero();
       MatrixXd phim(M, M), chim(M, M);
@@ -113,8 +113,7 @@ GpPredictor::GpPredictor(const GpParameters& params)
       K = hp.scale(l) * phim + hp.linear(l) * zz;
       K.diagonal().array() += config_.jitter_u;
       R = K;
-      if (CholeskyWithRetries(R, config_.cholesky_retry_jitter, config_.cholesky_max_retries) <
-          0) {
+      if (CholeskyWithRetries(R, config_.cholesky_retry_jitter, config_.cholesky_max_retries) < 0) {
         throw std::runtime_error("GpPredictor: group " + std::to_string(g) + ", latent " +
                                  std::to_string(l) + ": K_uu is not positive definite");
       }

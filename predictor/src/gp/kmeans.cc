@@ -35,8 +35,8 @@ MatrixXd CalcKMeans(const Eigen::Ref<const MatrixXd>& points, int k, int max_ite
       pick = std::uniform_int_distribution<Index>(0, n - 1)(rng);
     }
     centres.col(c) = points.col(pick);
-    best_d2 = best_d2.cwiseMin(
-        (points.colwise() - centres.col(c)).colwise().squaredNorm().transpose());
+    best_d2 =
+        best_d2.cwiseMin((points.colwise() - centres.col(c)).colwise().squaredNorm().transpose());
   }
   // Lloyd until the assignments are stable.
   std::vector<int> assign(n, -1);

@@ -44,7 +44,8 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }  // namespace
 
 bool GpTrainingData::IsValid(std::string* error) const {
-  if (input_size <= 0) return Fail(error, "GpTrainingData", "input_size", input_size, "must be > 0");
+  if (input_size <= 0)
+    return Fail(error, "GpTrainingData", "input_size", input_size, "must be > 0");
   if (output_size <= 0) {
     return Fail(error, "GpTrainingData", "output_size", output_size, "must be > 0");
   }
@@ -66,7 +67,10 @@ void GatherWindows(const GpTrainingData& data, int g, std::span<const std::int64
                    Eigen::Ref<MatrixXd> X, Eigen::Ref<MatrixXd> Y) {
   const int H = data.input_size, F = data.output_size;
   const float* row = data.series.data() + static_cast<std::int64_t>(g) * data.series.cols();
+  const std::int64_t n = data.num_windows();
   for (std::size_t j = 0; j < windows.size(); ++j) {
+    FORESIGHT_THROW_UNLESS(windows[j] >= 0 && windows[j] < n,
+                           "window index " + std::to_string(windows[j]));
     const float* s = row + data.window_starts[windows[j]];
     for (int i = 0; i < H; ++i) X(i, j) = s[i];
     for (int t = 0; t < F; ++t) Y(t, j) = s[H + t];
@@ -75,12 +79,11 @@ void GatherWindows(const GpTrainingData& data, int g, std::span<const std::int64
 
 std::string EpochReport::BriefReport() const {
   char buf[256];
-  std::snprintf(buf, sizeof(buf),
-                "epoch %3d  elbo/N %12.4f  val nll %9.5f  adam lr %.5f  ngd %.2f  %6.2f s%s",
-                epoch, elbo_per_datum, val_nll, adam_learning_rate, ngd_step_size, seconds,
-                num_skipped_updates > 0
-                    ? ("  skipped " + std::to_string(num_skipped_updates)).c_str()
-                    : "");
+  std::snprintf(
+      buf, sizeof(buf),
+      "epoch %3d  elbo/N %12.4f  val nll %9.5f  adam lr %.5f  ngd %.2f  %6.2f s%s", epoch,
+      elbo_per_datum, val_nll, adam_learning_rate, ngd_step_size, seconds,
+      num_skipped_updates > 0 ? ("  skipped " + std::to_string(num_skipped_updates)).c_str() : "");
   return buf;
 }
 
@@ -93,8 +96,10 @@ bool TrainOptions::IsValid(std::string* error) const {
   if (!(adam_learning_rate >= 0)) {
     return Fail(error, T, "adam_learning_rate", adam_learning_rate, "must be >= 0");
   }
-  if (!(adam_beta1 >= 0 && adam_beta1 < 1)) return Fail(error, T, "adam_beta1", adam_beta1, "must be in [0, 1)");
-  if (!(adam_beta2 >= 0 && adam_beta2 < 1)) return Fail(error, T, "adam_beta2", adam_beta2, "must be in [0, 1)");
+  if (!(adam_beta1 >= 0 && adam_beta1 < 1))
+    return Fail(error, T, "adam_beta1", adam_beta1, "must be in [0, 1)");
+  if (!(adam_beta2 >= 0 && adam_beta2 < 1))
+    return Fail(error, T, "adam_beta2", adam_beta2, "must be in [0, 1)");
   if (!(adam_epsilon > 0)) return Fail(error, T, "adam_epsilon", adam_epsilon, "must be > 0");
   if (max_epochs <= 0) return Fail(error, T, "max_epochs", max_epochs, "must be > 0");
   if (warmup_epochs < 0 || warmup_epochs >= max_epochs) {
@@ -188,8 +193,8 @@ void InitializeGpParameters(const TrainOptions& options, const GpTrainingData& d
         internal::EvalStationary(config.kernel, hp.scale(l), hp.lengthscale(l), r2, phi, chi);
         MatrixXd K = hp.scale(l) * phi + hp.linear(l) * zz;
         K.diagonal().array() += config.jitter_u;
-        FORESIGHT_DEMAND(CholeskyWithRetries(K, config.cholesky_retry_jitter,
-                                             config.cholesky_max_retries) >= 0);
+        FORESIGHT_DEMAND(
+            CholeskyWithRetries(K, config.cholesky_retry_jitter, config.cholesky_max_retries) >= 0);
         v.C(l) = K;
         v.m().col(l).setZero();
       }
@@ -226,7 +231,8 @@ TrainSummary Train(const TrainOptions& options, const GpTrainingData& data, GpPa
   workspaces.reserve(threads);
   for (int t = 0; t < threads; ++t) workspaces.emplace_back(config, B);
   std::vector<VectorXd> grads(threads, VectorXd::Zero(layout.size));
-  VectorXd adam_m = VectorXd::Zero(std::int64_t{G} * H), adam_v = VectorXd::Zero(std::int64_t{G} * H);
+  VectorXd adam_m = VectorXd::Zero(std::int64_t{G} * H),
+           adam_v = VectorXd::Zero(std::int64_t{G} * H);
   std::vector<int> adam_steps(G, 0), consecutive_failures(G, 0);
   std::vector<double> group_elbo(G, 0.0);
   std::vector<char> group_ok(G, 1);
@@ -268,8 +274,8 @@ TrainSummary Train(const TrainOptions& options, const GpTrainingData& data, GpPa
         VectorXd& grad = grads[tid];
         GatherWindows(data, g, batch, ws.x.leftCols(b), ws.y.leftCols(b));
         double* theta = params->group(g);
-        GpEvalStatus st = CalcGroupElbo(config, layout, theta, ws.x.leftCols(b),
-                                        ws.y.leftCols(b), static_cast<double>(N), &ws, grad.data());
+        GpEvalStatus st = CalcGroupElbo(config, layout, theta, ws.x.leftCols(b), ws.y.leftCols(b),
+                                        static_cast<double>(N), &ws, grad.data());
         if (st.ok) {
           group_elbo[g] = ws.elbo;
           const GpEvalStatus ng =
@@ -294,7 +300,8 @@ TrainSummary Train(const TrainOptions& options, const GpTrainingData& data, GpPa
             const double gi = scale * grad[i];
             m1[i] = options.adam_beta1 * m1[i] + (1.0 - options.adam_beta1) * gi;
             m2[i] = options.adam_beta2 * m2[i] + (1.0 - options.adam_beta2) * gi * gi;
-            theta[i] -= step_size * m1[i] / (std::sqrt(m2[i]) * inv_sqrt_bc2 + options.adam_epsilon);
+            theta[i] -=
+                step_size * m1[i] / (std::sqrt(m2[i]) * inv_sqrt_bc2 + options.adam_epsilon);
           }
         }
         group_ok[g] = st.ok ? 1 : 0;
@@ -392,6 +399,16 @@ double CalcMeanNll(const GpParameters& params, const GpTrainingData& data,
   for (double s : sums) total += s;
   return total / (static_cast<double>(G) * static_cast<double>(windows.size()) *
                   static_cast<double>(config.output_size));
+}
+
+}  // namespace foresight
+
+namespace foresight {
+
+double CalcMeanNll(const GpParameters& params, const GpTrainingData& data, int num_threads) {
+  std::vector<std::int64_t> all(data.num_windows());
+  for (std::int64_t i = 0; i < data.num_windows(); ++i) all[i] = i;
+  return CalcMeanNll(params, data, all, num_threads);
 }
 
 }  // namespace foresight

@@ -22,7 +22,7 @@ double CrpsSorted(const double* sorted, int m, double y) {
     spread += static_cast<double>(2 * i + 1 - m) * sorted[i];
   }
   const double md = static_cast<double>(m);
-  return abs_error / md - spread / (md * (md - 1));
+  return abs_error / md - spread / (md * md);
 }
 
 }  // namespace internal

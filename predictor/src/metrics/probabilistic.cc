@@ -16,19 +16,17 @@ namespace foresight {
 
 bool ProbabilisticMetricsOptions::IsValid(std::string* error) const {
   std::string problem;
-  if (!kde.IsValid(&problem)) {
-    // problem already names the field
-  } else if (crps_num_samples < 1) {
-    problem =
-        "ProbabilisticMetricsOptions::crps_num_samples = " + std::to_string(crps_num_samples) +
-        "; must be >= 1";
-  } else if (!trajectory.IsValid(&problem)) {
-  } else {
+  // The nested options name their own fields.
+  if (kde.IsValid(&problem) && trajectory.IsValid(&problem)) {
+    if (crps_num_samples < 1) {
+      problem =
+          "ProbabilisticMetricsOptions::crps_num_samples = " + std::to_string(crps_num_samples) +
+          "; must be >= 1";
+    }
     for (const double level : coverage_levels) {
-      if (!(level > 0.0 && level < 1.0)) {
+      if (problem.empty() && !(level > 0.0 && level < 1.0)) {
         problem = "ProbabilisticMetricsOptions::coverage_levels holds " + std::to_string(level) +
                   "; each level must be in (0, 1)";
-        break;
       }
     }
     for (const int h : horizons_frames) {

@@ -178,6 +178,7 @@ MotionSet LoadMotions(const std::filesystem::path& root, std::span<const std::st
   // One task per file; every thread takes the next file. Errors are kept per file and the first
   // in canonical order is rethrown, so the outcome does not depend on the thread count.
   set.motions.resize(present.size());
+  set.file_num_frames.resize(present.size());
   std::vector<std::exception_ptr> errors(present.size());
   std::atomic<size_t> next{0};
   auto worker = [&] {
@@ -187,6 +188,7 @@ MotionSet LoadMotions(const std::filesystem::path& root, std::span<const std::st
         m.id = present[i].first;
         m.fps = kArchiveFps;
         m.values = ReadArchiveFile(present[i].second);
+        set.file_num_frames[i] = m.num_frames();
         set.motions[i] = options.downsample_to_25hz ? DownsampleTo25Hz(m) : std::move(m);
       } catch (...) {
         errors[i] = std::current_exception();
@@ -233,9 +235,19 @@ Eigen::MatrixXd EncodeFeatures(Representation rep,
           out[1] = r[1];
           out[2] = r[2];
           break;
-        case Representation::kQuaternion:
+        case Representation::kQuaternion: {
+          // Straight from the exp-map, exactly (HT and MO turn the negated exp-map into a
+          // quaternion the same way).
+          const Eigen::Quaterniond q = ExpmapToQuaternion(r);
+          out[0] = q.w();
+          out[1] = q.x();
+          out[2] = q.y();
+          out[3] = q.z();
+          break;
+        }
         case Representation::kSixD:
-          // From MA's matrix, as the reference pipeline did (rotation.h ExpmapToRotation).
+          // From MA's matrix, as the reference pipeline did: the fixtures' normalisation
+          // statistics match to the last digit (rotation.h ExpmapToRotation).
           EncodeRotation(rep, ExpmapToRotation(r), out);
           break;
       }
@@ -332,43 +344,66 @@ bool FeatureNormalization::IsValid(std::string* error) const {
   return e.empty();
 }
 
-FeatureNormalization CalcFeatureNormalization(Representation rep, const MotionSet& training_set,
+FeatureMoments::FeatureMoments(Representation rep)
+    : representation(rep),
+      mean(Eigen::VectorXd::Zero(NumFeatures(rep))),
+      m2(Eigen::VectorXd::Zero(NumFeatures(rep))) {}
+
+void FeatureMoments::AddFeatures(const Eigen::Ref<const Eigen::MatrixXd>& features) {
+  FORESIGHT_THROW_UNLESS(features.rows() == mean.size(),
+                         "features has " + std::to_string(features.rows()) + " rows, expected " +
+                             std::to_string(mean.size()));
+  if (features.cols() == 0) return;
+  FeatureMoments batch(representation);
+  batch.count = static_cast<double>(features.cols());
+  batch.mean = features.rowwise().mean();
+  batch.m2 = (features.colwise() - batch.mean).rowwise().squaredNorm();
+  Merge(batch);
+}
+
+void FeatureMoments::AddMotions(const MotionSet& set) {
+  for (const Motion& m : set.motions) AddFeatures(EncodeFeatures(representation, m.values));
+}
+
+void FeatureMoments::Merge(const FeatureMoments& other) {
+  FORESIGHT_THROW_UNLESS(other.representation == representation,
+                         "cannot merge " + RepresentationToString(other.representation) +
+                             " moments into " + RepresentationToString(representation));
+  if (other.count == 0.0) return;
+  const double total = count + other.count;
+  const Eigen::VectorXd delta = other.mean - mean;
+  mean += delta * (other.count / total);
+  m2 += other.m2 + delta.cwiseProduct(delta) * (count * other.count / total);
+  count = total;
+}
+
+FeatureNormalization CalcFeatureNormalization(const FeatureMoments& moments,
                                               const FeatureNormalizationOptions& options) {
   ThrowUnlessValid(options);
-  FORESIGHT_THROW_UNLESS(training_set.num_frames() > 0, "the training set has no frames");
-  const int d = NumFeatures(rep);
-  // Exact two-pass mean and squared deviations per sequence, combined across sequences with
-  // Chan et al.'s pairwise update: no cancellation, and only one sequence's features in memory.
-  Eigen::VectorXd mean = Eigen::VectorXd::Zero(d);
-  Eigen::VectorXd m2 = Eigen::VectorXd::Zero(d);
-  double n = 0.0;
-  for (const Motion& motion : training_set.motions) {
-    if (motion.num_frames() == 0) continue;
-    const Eigen::MatrixXd f = EncodeFeatures(rep, motion.values);
-    const double nb = static_cast<double>(f.cols());
-    const Eigen::VectorXd mean_b = f.rowwise().mean();
-    const Eigen::VectorXd m2_b = (f.colwise() - mean_b).rowwise().squaredNorm();
-    const Eigen::VectorXd delta = mean_b - mean;
-    const double total = n + nb;
-    mean += delta * (nb / total);
-    m2 += m2_b + delta.cwiseProduct(delta) * (n * nb / total);
-    n = total;
-  }
-  const Eigen::VectorXd std_all = (m2 / n).cwiseSqrt();  // population std, ddof 0
-
+  FORESIGHT_THROW_UNLESS(moments.count > 0.0, "no training frames");
+  const Eigen::VectorXd std_all = (moments.m2 / moments.count).cwiseSqrt();  // ddof 0
   FeatureNormalization norm;
-  norm.representation = rep;
-  norm.feature_mean = mean;
-  for (int i = 0; i < d; ++i) {
+  norm.representation = moments.representation;
+  norm.feature_mean = moments.mean;
+  for (int i = 0; i < std_all.size(); ++i) {
     if (std_all[i] > options.zero_variance_threshold) norm.active.push_back(i);
   }
   norm.mean.resize(norm.num_groups());
   norm.std.resize(norm.num_groups());
   for (int g = 0; g < norm.num_groups(); ++g) {
-    norm.mean[g] = mean[norm.active[g]];
+    norm.mean[g] = moments.mean[norm.active[g]];
     norm.std[g] = std_all[norm.active[g]];
   }
   return norm;
+}
+
+FeatureNormalization CalcFeatureNormalization(Representation rep, const MotionSet& training_set,
+                                              const FeatureNormalizationOptions& options) {
+  ThrowUnlessValid(options);
+  FORESIGHT_THROW_UNLESS(training_set.num_frames() > 0, "the training set has no frames");
+  FeatureMoments moments(rep);
+  moments.AddMotions(training_set);
+  return CalcFeatureNormalization(moments, options);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -234,7 +234,7 @@ std::filesystem::path ResolveDataRoot(const std::string& flag) {
     root = env;
     source = "$H36M_DIR";
   } else {
-    root = FORESIGHT_DEFAULT_DATA_DIR;
+    root = std::filesystem::path(FORESIGHT_DEFAULT_DATA_DIR).lexically_normal();
     source = "the default";
   }
   std::error_code ec;
@@ -271,11 +271,18 @@ Eigen::MatrixXd ParseArchiveText(std::string_view text,
   const bool ends_with_newline = text.back() == '\n';
   const long num_lines =
       static_cast<long>(std::count(text.begin(), text.end(), '\n')) + (ends_with_newline ? 0 : 1);
-  Eigen::MatrixXd values(kValues, num_lines);
+  // A good line has at least 99 digits, 98 commas and a newline. So if lines 1..k are good,
+  // k <= size / 198: a file of mostly short lines (or only newlines) is reported at its first bad
+  // line without first allocating 792 bytes per line.
+  constexpr size_t kMinLineBytes = 2 * kValues;
+  const long capacity =
+      std::min<long>(num_lines, static_cast<long>(text.size() / kMinLineBytes) + 1);
+  Eigen::MatrixXd values(kValues, capacity);
   double* out = values.data();
 
   const char* p = text.data();
   for (long line = 1; line <= num_lines; ++line, out += kValues) {
+    FORESIGHT_DEMAND(line <= capacity);
     const char* eol = static_cast<const char*>(std::memchr(p, '\n', text_end - p));
     if (eol == nullptr) eol = text_end;
     const char* end = (eol > p && eol[-1] == '\r') ? eol - 1 : eol;  // tolerate CRLF
@@ -314,6 +321,7 @@ Eigen::MatrixXd ParseArchiveText(std::string_view text,
     }
     p = eol + 1;
   }
+  FORESIGHT_DEMAND(capacity == num_lines);  // every line was good, so all fitted
   return values;
 }
 

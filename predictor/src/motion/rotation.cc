@@ -96,6 +96,18 @@ Eigen::Vector3d RotationToExpmap(const Eigen::Matrix3d& R) {
   return -(theta / n) * q.vec();
 }
 
+Eigen::Quaterniond ExpmapToQuaternion(const Eigen::Vector3d& r) {
+  const double theta2 = r.squaredNorm();
+  const double theta = std::sqrt(theta2);
+  // sin(theta/2)/theta, with its series (error O(theta^4) < 1e-24) near 0.
+  const double s = theta < 1e-6 ? 0.5 - theta2 / 48.0 : std::sin(0.5 * theta) / theta;
+  Eigen::Quaterniond q;
+  q.w() = std::cos(0.5 * theta);
+  q.vec() = -s * r;
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  return q;
+}
+
 Eigen::Quaterniond RotationToQuaternion(const Eigen::Matrix3d& R) {
   Eigen::Quaterniond q(R);
   q.normalize();

@@ -1,14 +1,14 @@
 // Tests predictor/src/gp/gp_elbo.cc and gp_predict.cc by independent means: central finite
 // differences of every parameter group, the natural-gradient fixed point, Titsias' collapsed
 // bound, Cholesky retries, and the predictive covariance and sampler (gp-model.md 8).
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
 #include "common/test_util.h"
 #include "foresight/predictor/gp.h"
@@ -67,8 +67,10 @@ GpParameters RandomParameters(const Problem& p, unsigned seed = 11) {
     v.Z(s) = MatrixXd::NullaryExpr(p.config.input_size, M, [&] { return n01(rng); });
   }
   v.Z(0).col(0) = p.XB.col(0);  // r = 0 in K_uf
-  for (auto vec : {v.rho_l(), v.rho_s(), v.c()}) vec = VectorXd::NullaryExpr(L, [&] { return 0.5 * n01(rng); });
-  if (p.config.linear_term) v.rho_v() = VectorXd::NullaryExpr(L, [&] { return 0.5 * n01(rng) - 1.0; });
+  for (auto vec : {v.rho_l(), v.rho_s(), v.c()})
+    vec = VectorXd::NullaryExpr(L, [&] { return 0.5 * n01(rng); });
+  if (p.config.linear_term)
+    v.rho_v() = VectorXd::NullaryExpr(L, [&] { return 0.5 * n01(rng) - 1.0; });
   if (p.config.scaled_linear) v.rho_o() = VectorXd::NullaryExpr(L, [&] { return 0.5 * n01(rng); });
   v.W() = MatrixXd::NullaryExpr(L, p.config.output_size, [&] { return n01(rng); });
   v.rho_t() = VectorXd::NullaryExpr(p.config.output_size, [&] { return 0.3 * n01(rng) - 1.0; });
@@ -101,14 +103,10 @@ struct Range {
 
 std::vector<Range> Groups(const GpConfig& c, const GpLayout& l) {
   const std::int64_t L = c.num_latents, M = c.num_inducing;
-  std::vector<Range> r = {{"Z", l.z, l.rho_l - l.z},
-                          {"rho_l", l.rho_l, L},
-                          {"rho_s", l.rho_s, L},
-                          {"c", l.c, L},
-                          {"W", l.w, L * c.output_size},
-                          {"rho_t", l.rho_t, c.output_size},
-                          {"rho_0", l.rho_0, 1},
-                          {"m", l.m, M * L},
+  std::vector<Range> r = {{"Z", l.z, l.rho_l - l.z},     {"rho_l", l.rho_l, L},
+                          {"rho_s", l.rho_s, L},         {"c", l.c, L},
+                          {"W", l.w, L * c.output_size}, {"rho_t", l.rho_t, c.output_size},
+                          {"rho_0", l.rho_0, 1},         {"m", l.m, M * L},
                           {"C", l.chol, L * M * M, true}};
   if (l.rho_v >= 0) r.push_back({"rho_v", l.rho_v, L});
   if (l.rho_o >= 0) r.push_back({"rho_o", l.rho_o, L});
@@ -122,7 +120,8 @@ void CheckGradients(const GpConfig& config, double tolerance) {
   const GpLayout& layout = params.layout();
   GpWorkspace ws(config, 16);
   std::vector<double> grad(layout.size);
-  ASSERT_TRUE(CalcGroupElbo(config, layout, params.group(0), p.XB, p.YB, p.X.cols(), &ws, grad.data()).ok);
+  ASSERT_TRUE(
+      CalcGroupElbo(config, layout, params.group(0), p.XB, p.YB, p.X.cols(), &ws, grad.data()).ok);
   const double h = 1e-5;
   const std::int64_t M = config.num_inducing;
   for (const Range& r : Groups(config, layout)) {
@@ -147,7 +146,8 @@ void CheckGradients(const GpConfig& config, double tolerance) {
       max_fd = std::max(max_fd, std::abs(fd));
     }
     ASSERT_GT(max_fd, 0.0) << r.name;
-    EXPECT_LT(max_diff / max_fd, tolerance) << r.name << ": max diff " << max_diff << ", max |FD| " << max_fd;
+    EXPECT_LT(max_diff / max_fd, tolerance)
+        << r.name << ": max diff " << max_diff << ", max |FD| " << max_fd;
   }
 }
 
@@ -156,7 +156,9 @@ constexpr double kFdTolerance = 1e-6;  // relative; the spec observed <= 4e-9 wi
 TEST(GpElboGradient, WhitenedSharedZ) { CheckGradients(SmallConfig(true, true), kFdTolerance); }
 TEST(GpElboGradient, WhitenedPerLatentZ) { CheckGradients(SmallConfig(true, false), kFdTolerance); }
 TEST(GpElboGradient, UnwhitenedSharedZ) { CheckGradients(SmallConfig(false, true), kFdTolerance); }
-TEST(GpElboGradient, UnwhitenedPerLatentZ) { CheckGradients(SmallConfig(false, false), kFdTolerance); }
+TEST(GpElboGradient, UnwhitenedPerLatentZ) {
+  CheckGradients(SmallConfig(false, false), kFdTolerance);
+}
 TEST(GpElboGradient, KernelsAndLinearForms) {
   for (GpKernel k : {GpKernel::kMatern32, GpKernel::kMatern52, GpKernel::kRbf}) {
     for (int form = 0; form < 3; ++form) {
@@ -183,7 +185,9 @@ void CheckNaturalTargets(bool whitened) {
   GpParameters params = RandomParameters(p);
   GpWorkspace ws(config, 16);
   std::vector<double> grad(params.layout().size);
-  ASSERT_TRUE(CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, p.X.cols(), &ws, grad.data()).ok);
+  ASSERT_TRUE(CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, p.X.cols(), &ws,
+                            grad.data())
+                  .ok);
   const GpConstBlockView v = params.view(0);
   const GpConstBlockView gv(config, params.layout(), grad.data());
   for (int l = 0; l < config.num_latents; ++l) {
@@ -212,8 +216,11 @@ void CheckFixedPoint(bool whitened) {
   const GpLayout& layout = params.layout();
   std::vector<double> grad(layout.size);
   auto q_grad_norm = [&] {
-    EXPECT_TRUE(CalcGroupElbo(config, layout, params.group(0), p.XB, p.YB, 40, &ws, grad.data()).ok);
-    return Eigen::Map<VectorXd>(grad.data() + layout.m, layout.size - layout.m).cwiseAbs().maxCoeff();
+    EXPECT_TRUE(
+        CalcGroupElbo(config, layout, params.group(0), p.XB, p.YB, 40, &ws, grad.data()).ok);
+    return Eigen::Map<VectorXd>(grad.data() + layout.m, layout.size - layout.m)
+        .cwiseAbs()
+        .maxCoeff();
   };
   const double before = q_grad_norm();
   ASSERT_TRUE(ApplyNaturalGradientStep(config, layout, 1.0, &ws, params.group(0)).ok);
@@ -285,8 +292,8 @@ void CheckTitsias(bool whitened) {
   for (int n = 0; n < N; ++n) {
     trace += hp.scale(0) + hp.linear(0) * p.XB.col(n).squaredNorm() + config.jitter_f - Qff(n, n);
   }
-  const double bound = -0.5 * (N * std::log(2 * M_PI) + log_det + r.dot(llt.solve(r))) -
-                       w * w * trace / (2 * tau);
+  const double bound =
+      -0.5 * (N * std::log(2 * M_PI) + log_det + r.dot(llt.solve(r))) - w * w * trace / (2 * tau);
   EXPECT_NEAR(elbo, bound, 1e-10 * std::abs(bound));
 }
 TEST(GpNaturalGradient, TitsiasBoundWhitened) { CheckTitsias(true); }
@@ -313,7 +320,8 @@ TEST(GpCholesky, NonFiniteInducingInputFailsWithMessage) {
   params.view(0).Z(0)(1, 2) = std::nan("");
   const VectorXd before = params.data();
   GpWorkspace ws(config, 16);
-  const GpEvalStatus st = CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, 40, &ws, nullptr);
+  const GpEvalStatus st =
+      CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, 40, &ws, nullptr);
   EXPECT_FALSE(st.ok);
   EXPECT_NE(st.message.find("K_uu"), std::string::npos) << st.message;
   EXPECT_TRUE(std::isnan(ws.elbo));
@@ -330,7 +338,8 @@ TEST(GpCholesky, IndefiniteKernelMatrixTakesRetryPathAndFails) {
   GpParameters params = RandomParameters(p);
   params.view(0).Z(0).col(1) = params.view(0).Z(0).col(2);
   GpWorkspace ws(config, 16);
-  GpEvalStatus st = CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, 40, &ws, nullptr);
+  GpEvalStatus st =
+      CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, 40, &ws, nullptr);
   ASSERT_TRUE(st.ok) << st.message;
   EXPECT_GT(st.cholesky_retries, 0);
   config.cholesky_max_retries = 0;
@@ -354,9 +363,9 @@ TEST(GpPrediction, CovarianceIsSymmetricPositiveDefiniteAndDensityMatches) {
     const VectorXd y = p.Y.col(5);
     Eigen::LLT<MatrixXd> llt(cov);
     const VectorXd r = y - pred.mean;
-    const double dense = -0.5 * (5 * std::log(2 * M_PI) +
-                                 2 * MatrixXd(llt.matrixL()).diagonal().array().log().sum() +
-                                 r.dot(llt.solve(r)));
+    const double dense =
+        -0.5 * (5 * std::log(2 * M_PI) +
+                2 * MatrixXd(llt.matrixL()).diagonal().array().log().sum() + r.dot(llt.solve(r)));
     EXPECT_NEAR(pred.LogDensity(y), dense, 1e-12 * std::abs(dense));
   }
 }

@@ -1,9 +1,9 @@
 // Tests predictor/src/gp/gp_elbo.cc and gp_predict.cc against the GPyTorch 1.8.1 fixtures in
 // ../shared/fixtures (gp_small.json, gp_p1_group.json; see that folder's README.md).
+#include <gtest/gtest.h>
+
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/test_util.h"
 #include "foresight/predictor/gp.h"
@@ -19,9 +19,9 @@ using testing::JsonToMatrix;
 using testing::JsonToVector;
 using testing::LoadJson;
 
-constexpr double kSmallTolerance = 1e-9;   // relative, fixtures README
-constexpr double kP1Tolerance = 1e-9;      // relative: mean, cov_y, latent_mean
-constexpr double kP1VarTolerance = 1e-8;   // relative: latent_var (ill-conditioned)
+constexpr double kSmallTolerance = 1e-9;  // relative, fixtures README
+constexpr double kP1Tolerance = 1e-9;     // relative: mean, cov_y, latent_mean
+constexpr double kP1VarTolerance = 1e-8;  // relative: latent_var (ill-conditioned)
 
 // a[i] of a 3-D nested list as a matrix.
 MatrixXd Slice(const nlohmann::json& j, int i) { return JsonToMatrix(j[i]); }
@@ -95,46 +95,74 @@ TEST_P(GpSmallFixture, ElboMarginalsAndGradients) {
   ASSERT_TRUE(st.ok) << st.message;
   const auto& ex = variant_["expected"];
   const int B = 16;
-  EXPECT_NEAR(ws.elbo, ex["elbo_sum"].get<double>(), kSmallTolerance * std::abs(ex["elbo_sum"].get<double>()));
-  EXPECT_NEAR(ws.ell, ex["ell_sum"].get<double>(), kSmallTolerance * std::abs(ex["ell_sum"].get<double>()));
+  EXPECT_NEAR(ws.elbo, ex["elbo_sum"].get<double>(),
+              kSmallTolerance * std::abs(ex["elbo_sum"].get<double>()));
+  EXPECT_NEAR(ws.ell, ex["ell_sum"].get<double>(),
+              kSmallTolerance * std::abs(ex["ell_sum"].get<double>()));
   EXPECT_TRUE(CompareMatricesRelative(ws.kl, JsonToVector(ex["kl_per_latent"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(ws.latent_mean.leftCols(B), JsonToMatrix(ex["train_latent_mean"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(ws.latent_var.leftCols(B), JsonToMatrix(ex["train_latent_var"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(ws.task_mean.leftCols(B).transpose(), JsonToMatrix(ex["train_task_mean"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(ws.task_var.leftCols(B).transpose(), JsonToMatrix(ex["train_task_var"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(ws.latent_mean.leftCols(B),
+                                      JsonToMatrix(ex["train_latent_mean"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(ws.latent_var.leftCols(B),
+                                      JsonToMatrix(ex["train_latent_var"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(ws.task_mean.leftCols(B).transpose(),
+                                      JsonToMatrix(ex["train_task_mean"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(ws.task_var.leftCols(B).transpose(),
+                                      JsonToMatrix(ex["train_task_var"]), kSmallTolerance));
 
   // Raw gradients, straight from GPyTorch's autograd.
   const GpConstBlockView gv(config, layout, grad.data());
   const GpConstBlockView pv = params.view(0);
   const auto& gr = ex["grad_raw"];
   for (int s = 0; s < config.num_inducing_sets(); ++s) {
-    EXPECT_TRUE(CompareMatricesRelative(gv.Z(s).transpose(), Slice(gr["inducing_points"], s), kSmallTolerance)) << "Z set " << s;
+    EXPECT_TRUE(CompareMatricesRelative(gv.Z(s).transpose(), Slice(gr["inducing_points"], s),
+                                        kSmallTolerance))
+        << "Z set " << s;
   }
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_l(), JsonToVector(gr["matern_raw_lengthscale"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_s(), JsonToVector(gr["matern_raw_outputscale"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_o(), JsonToVector(gr["linear_raw_outputscale"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_v(), JsonToVector(gr["linear_raw_variance"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_l(), JsonToVector(gr["matern_raw_lengthscale"]),
+                                      kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_s(), JsonToVector(gr["matern_raw_outputscale"]),
+                                      kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_o(), JsonToVector(gr["linear_raw_outputscale"]),
+                                      kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_v(), JsonToVector(gr["linear_raw_variance"]),
+                                      kSmallTolerance));
   EXPECT_TRUE(CompareMatricesRelative(gv.c(), JsonToVector(gr["mean_constant"]), kSmallTolerance));
   EXPECT_TRUE(CompareMatricesRelative(gv.W(), JsonToMatrix(gr["W"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_t(), JsonToVector(gr["raw_task_noises"]), kSmallTolerance));
-  EXPECT_NEAR(gv.rho_0(), gr["raw_noise"][0].get<double>(), kSmallTolerance * std::abs(gr["raw_noise"][0].get<double>()));
-  EXPECT_TRUE(CompareMatricesRelative(gv.m().transpose(), JsonToMatrix(gr["variational_mean"]), kSmallTolerance));
+  EXPECT_TRUE(
+      CompareMatricesRelative(gv.rho_t(), JsonToVector(gr["raw_task_noises"]), kSmallTolerance));
+  EXPECT_NEAR(gv.rho_0(), gr["raw_noise"][0].get<double>(),
+              kSmallTolerance * std::abs(gr["raw_noise"][0].get<double>()));
+  EXPECT_TRUE(CompareMatricesRelative(gv.m().transpose(), JsonToMatrix(gr["variational_mean"]),
+                                      kSmallTolerance));
   for (int l = 0; l < config.num_latents; ++l) {
-    EXPECT_TRUE(CompareMatricesRelative(gv.C(l), Slice(gr["chol_variational_covar"], l), kSmallTolerance)) << "C " << l;
+    EXPECT_TRUE(
+        CompareMatricesRelative(gv.C(l), Slice(gr["chol_variational_covar"], l), kSmallTolerance))
+        << "C " << l;
   }
 
   // Constrained gradients: ∂/∂θ = (∂/∂ρ) / sg(ρ); for v = o·v', ∂/∂v = (∂/∂o)/v'.
   const auto& gc = ex["grad_constrained"];
-  auto sg = [](const VectorXd& r) { return r.unaryExpr([](double x) { return internal::Logistic(x); }).eval(); };
-  auto sp = [](const VectorXd& r) { return r.unaryExpr([](double x) { return internal::Softplus(x); }).eval(); };
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_l().cwiseQuotient(sg(pv.rho_l())), JsonToVector(gc["lengthscale"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_s().cwiseQuotient(sg(pv.rho_s())), JsonToVector(gc["matern_outputscale"]), kSmallTolerance));
+  auto sg = [](const VectorXd& r) {
+    return r.unaryExpr([](double x) { return internal::Logistic(x); }).eval();
+  };
+  auto sp = [](const VectorXd& r) {
+    return r.unaryExpr([](double x) { return internal::Softplus(x); }).eval();
+  };
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_l().cwiseQuotient(sg(pv.rho_l())),
+                                      JsonToVector(gc["lengthscale"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_s().cwiseQuotient(sg(pv.rho_s())),
+                                      JsonToVector(gc["matern_outputscale"]), kSmallTolerance));
   const VectorXd grad_o = gv.rho_o().cwiseQuotient(sg(pv.rho_o()));
-  EXPECT_TRUE(CompareMatricesRelative(grad_o, JsonToVector(gc["linear_outputscale"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_v().cwiseQuotient(sg(pv.rho_v())), JsonToVector(gc["linear_base_variance"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(grad_o.cwiseQuotient(sp(pv.rho_v())), JsonToVector(gc["linear_variance"]), kSmallTolerance));
-  EXPECT_TRUE(CompareMatricesRelative(gv.rho_t().cwiseQuotient(sg(pv.rho_t())), JsonToVector(gc["task_noises"]), kSmallTolerance));
-  EXPECT_NEAR(gv.rho_0() / internal::Logistic(pv.rho_0()), gc["global_noise"][0].get<double>(), kSmallTolerance * std::abs(gc["global_noise"][0].get<double>()));
+  EXPECT_TRUE(
+      CompareMatricesRelative(grad_o, JsonToVector(gc["linear_outputscale"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_v().cwiseQuotient(sg(pv.rho_v())),
+                                      JsonToVector(gc["linear_base_variance"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(grad_o.cwiseQuotient(sp(pv.rho_v())),
+                                      JsonToVector(gc["linear_variance"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(gv.rho_t().cwiseQuotient(sg(pv.rho_t())),
+                                      JsonToVector(gc["task_noises"]), kSmallTolerance));
+  EXPECT_NEAR(gv.rho_0() / internal::Logistic(pv.rho_0()), gc["global_noise"][0].get<double>(),
+              kSmallTolerance * std::abs(gc["global_noise"][0].get<double>()));
   EXPECT_TRUE(CompareMatricesRelative(gv.W(), JsonToMatrix(gc["W"]), kSmallTolerance));
   EXPECT_TRUE(CompareMatricesRelative(gv.c(), JsonToVector(gc["mean_constant"]), kSmallTolerance));
 
@@ -182,12 +210,18 @@ TEST_P(GpSmallFixture, NaturalGradientStep) {
   ASSERT_TRUE(st.ok) << st.message;
   (void)raw;
   const GpConstBlockView v = params.view(0);
-  EXPECT_TRUE(CompareMatricesRelative(ws.h.transpose(), JsonToMatrix(ng["natural_vec"]), kSmallTolerance));
+  EXPECT_TRUE(
+      CompareMatricesRelative(ws.h.transpose(), JsonToMatrix(ng["natural_vec"]), kSmallTolerance));
   for (int l = 0; l < config.num_latents; ++l) {
-    EXPECT_TRUE(CompareMatricesRelative(-0.5 * ws.lambda[l], Slice(ng["natural_mat"], l), kSmallTolerance)) << l;
-    EXPECT_TRUE(CompareMatricesRelative(v.C(l), Slice(ng["chol_variational_covar"], l), kSmallTolerance)) << l;
+    EXPECT_TRUE(
+        CompareMatricesRelative(-0.5 * ws.lambda[l], Slice(ng["natural_mat"], l), kSmallTolerance))
+        << l;
+    EXPECT_TRUE(
+        CompareMatricesRelative(v.C(l), Slice(ng["chol_variational_covar"], l), kSmallTolerance))
+        << l;
   }
-  EXPECT_TRUE(CompareMatricesRelative(v.m().transpose(), JsonToMatrix(ng["variational_mean"]), kSmallTolerance));
+  EXPECT_TRUE(CompareMatricesRelative(v.m().transpose(), JsonToMatrix(ng["variational_mean"]),
+                                      kSmallTolerance));
   ASSERT_TRUE(CalcGroupElbo(config, layout, params.group(0), xb_, yb_, num_data_, &ws, nullptr).ok);
   const double after = ng["elbo_sum_after"].get<double>();
   EXPECT_NEAR(ws.elbo, after, kSmallTolerance * std::abs(after));
@@ -204,12 +238,14 @@ TEST_P(GpSmallFixture, NaturalFormRoundTrip) {
     MatrixXd C(M, M);
     ASSERT_TRUE(NaturalToMeanChol(h, Lambda, m, C));
     EXPECT_TRUE(CompareMatricesRelative(C, Slice(raw["chol_variational_covar"], l), 1e-12));
-    EXPECT_TRUE(CompareMatricesRelative(m, JsonToMatrix(raw["variational_mean"]).row(l).transpose(), 1e-12));
+    EXPECT_TRUE(CompareMatricesRelative(m, JsonToMatrix(raw["variational_mean"]).row(l).transpose(),
+                                        1e-12));
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Variants, GpSmallFixture, ::testing::Values(0, 1),
-                         [](const auto& info) { return info.param == 0 ? "SharedZ" : "PerLatentZ"; });
+INSTANTIATE_TEST_SUITE_P(Variants, GpSmallFixture, ::testing::Values(0, 1), [](const auto& info) {
+  return info.param == 0 ? "SharedZ" : "PerLatentZ";
+});
 
 TEST(GpP1Fixture, PredictionMatchesGpytorch) {
   const nlohmann::json f = LoadJson(FixturesDir() / "gp_p1_group.json");
@@ -241,8 +277,10 @@ TEST(GpP1Fixture, NaturalFormMatchesStoredMeanChol) {
     VectorXd m(25);
     MatrixXd C(25, 25);
     ASSERT_TRUE(NaturalToMeanChol(h, Lambda, m, C));
-    EXPECT_TRUE(CompareMatricesRelative(C, Slice(f["constrained"]["chol_variational_covar"], l), 1e-8));
-    EXPECT_TRUE(CompareMatricesRelative(m, JsonToMatrix(f["constrained"]["variational_mean"]).row(l).transpose(), 1e-8));
+    EXPECT_TRUE(
+        CompareMatricesRelative(C, Slice(f["constrained"]["chol_variational_covar"], l), 1e-8));
+    EXPECT_TRUE(CompareMatricesRelative(
+        m, JsonToMatrix(f["constrained"]["variational_mean"]).row(l).transpose(), 1e-8));
   }
 }
 

@@ -28,6 +28,31 @@ const MotionSet& P1Test() {
   static const MotionSet set = LoadMotions(DataRoot(), TestSubjects(Protocol::kP1));
   return set;
 }
+// Four real sequences at 25 Hz (S9 walking 1 and 2, S9 posing 1, S11 eating 1): for tests of
+// properties that do not need whole subjects.
+const MotionSet& SmallSet() {
+  static const MotionSet set = [] {
+    MotionSet s;
+    for (const SequenceId& id : std::vector<SequenceId>{{"S9", "walking", 1},
+                                                        {"S9", "walking", 2},
+                                                        {"S9", "posing", 1},
+                                                        {"S11", "eating", 1}}) {
+      s.motions.push_back(DownsampleTo25Hz(ReadMotion(DataRoot(), id)));
+      s.file_num_frames.push_back(2 * s.motions.back().num_frames());
+    }
+    return s;
+  }();
+  return set;
+}
+
+// Tests that need all of P1's training subjects are left out of sanitizer builds (they take
+// minutes there); the same code runs under the sanitizers on SmallSet().
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 const MotionSet& P2Test() {
   static const MotionSet set = LoadMotions(DataRoot(), TestSubjects(Protocol::kP2));
   return set;
@@ -107,6 +132,7 @@ TEST(DatasetTest, LoadsP1TestSubjectsWithMissingAndExcluded) {
                                    "S9/smoking_2", "S11/sittingdown_1", "S11/sittingdown_2"));
   EXPECT_THAT(excluded, ElementsAre("S11/directions_2"));
   EXPECT_EQ(set.num_sequences(), 60 - 6 - 1);
+  ASSERT_EQ(set.file_num_frames.size(), set.motions.size());
   for (const Motion& m : set.motions) {
     EXPECT_EQ(m.fps, 25.0);
     EXPECT_EQ(m.values.rows(), 99);
@@ -120,6 +146,7 @@ TEST(DatasetTest, LoadsP1TestSubjectsWithMissingAndExcluded) {
   const int i = set.Find({"S9", "walking", 1});
   ASSERT_GE(i, 0);
   EXPECT_EQ(set.motions[i].num_frames(), (raw.num_frames() + 1) / 2);
+  EXPECT_EQ(set.file_num_frames[i], raw.num_frames());
   EXPECT_TRUE(CompareMatrices(set.motions[i].values, DownsampleEvenFrames(raw.values), 0.0));
   const std::vector<std::string> s9 = {"S9"};
   const MotionSet one_thread = LoadMotions(DataRoot(), s9, {.num_threads = 1});
@@ -248,7 +275,7 @@ TEST(DatasetTest, FeatureLayoutAndEncoding) {
   EXPECT_EQ(NumFeatures(Representation::kSixD), 186);
   EXPECT_EQ(FeatureIndex(Representation::kSixD, 2, 3), 9);
   EXPECT_EQ(FeatureIndex(Representation::kSixD, 31, 5), 185);
-  const Motion& m = P1Test().motions[0];
+  const Motion& m = SmallSet().motions[0];
   const Eigen::MatrixXd values = m.values.leftCols(20);
   const Eigen::MatrixXd e = EncodeFeatures(Representation::kExpmap, values);
   EXPECT_TRUE(CompareMatrices(e, values.bottomRows(93), 0.0));
@@ -307,8 +334,116 @@ TEST(DatasetTest, NormalizationOnSmallSetByHand) {
                std::invalid_argument);
 }
 
+TEST(DatasetTest, FeatureMomentsMergeEqualsWhole) {
+  // Moments of two halves merged = moments of all at once = a direct two-pass computation.
+  const MotionSet& both = SmallSet();
+  MotionSet first, second;
+  for (int i = 0; i < both.num_sequences(); ++i) {
+    (i < 2 ? first : second).motions.push_back(both.motions[i]);
+  }
+  for (Representation rep :
+       {Representation::kExpmap, Representation::kQuaternion, Representation::kSixD}) {
+    FeatureMoments a(rep), b(rep), whole(rep);
+    a.AddMotions(first);
+    b.AddMotions(second);
+    a.Merge(b);
+    whole.AddMotions(both);
+    EXPECT_EQ(a.count, static_cast<double>(both.num_frames()));
+    EXPECT_TRUE(CompareMatrices(a.mean, whole.mean, 1e-13));
+    EXPECT_TRUE(CompareMatrices(a.m2, whole.m2, 1e-9 * whole.m2.maxCoeff()));
+    Eigen::MatrixXd all(NumFeatures(rep), both.num_frames());
+    long t = 0;
+    for (const Motion& m : both.motions) {
+      all.middleCols(t, m.num_frames()) = EncodeFeatures(rep, m.values);
+      t += m.num_frames();
+    }
+    const Eigen::VectorXd mean = all.rowwise().mean();
+    const Eigen::VectorXd m2 = (all.colwise() - mean).rowwise().squaredNorm();
+    EXPECT_TRUE(CompareMatrices(whole.mean, mean, 1e-13));
+    EXPECT_TRUE(CompareMatrices(whole.m2, m2, 1e-9 * m2.maxCoeff()));
+    EXPECT_THROW(a.Merge(FeatureMoments(rep == Representation::kSixD ? Representation::kExpmap
+                                                                     : Representation::kSixD)),
+                 std::invalid_argument);
+  }
+}
+
+TEST(DatasetTest, NormalizationRoundTrip) {
+  // Normalising and denormalising gives back every active feature, and every pruned one to
+  // within its spread, which is below the threshold.
+  for (Representation rep :
+       {Representation::kExpmap, Representation::kQuaternion, Representation::kSixD}) {
+    const FeatureNormalization n = CalcFeatureNormalization(rep, SmallSet());
+    std::string error;
+    ASSERT_TRUE(n.IsValid(&error)) << error;
+    EXPECT_GT(n.num_groups(), 40);
+    const Eigen::MatrixXd f = EncodeFeatures(rep, SmallSet().motions[2].values);
+    const Eigen::MatrixXd z = n.Normalize(f);
+    ASSERT_EQ(z.rows(), n.num_groups());
+    const Eigen::MatrixXd back = n.Denormalize(z);
+    std::vector<bool> active(n.num_features(), false);
+    for (int i : n.active) active[i] = true;
+    for (int i = 0; i < n.num_features(); ++i) {
+      const double tol = active[i] ? 1e-12 : 5e-4;
+      EXPECT_TRUE(CompareMatrices(back.row(i), f.row(i), tol)) << i;
+    }
+  }
+}
+
+TEST(DatasetTest, TrainingSeriesAndTestWindowsOnSmallSet) {
+  const MotionSet& set = SmallSet();
+  const FeatureNormalization six = CalcFeatureNormalization(Representation::kSixD, set);
+  const WindowOptions window{12, 50, 1, false};
+  const TrainingSeries series = BuildTrainingSeries(set, six, window);
+  ASSERT_EQ(series.values.rows(), set.num_frames());
+  ASSERT_EQ(series.num_groups(), six.num_groups());
+  long expected_windows = 0;
+  for (const Motion& m : set.motions) expected_windows += m.num_frames() - 62 + 1;
+  EXPECT_EQ(series.num_windows(), expected_windows);
+  EXPECT_TRUE(std::is_sorted(series.window_starts.begin(), series.window_starts.end()));
+  size_t seq = 0;
+  for (long start : series.window_starts) {
+    while (start >= series.sequence_offset[seq + 1]) ++seq;
+    ASSERT_LE(start + 62, series.sequence_offset[seq + 1]);  // inside one sequence
+  }
+  // The last window of sequence 1 ends on its last frame; the next starts sequence 2.
+  const auto last = std::lower_bound(series.window_starts.begin(), series.window_starts.end(),
+                                     series.sequence_offset[2]);
+  EXPECT_EQ(*(last - 1) + 62, series.sequence_offset[2]);
+  EXPECT_EQ(*last, series.sequence_offset[2]);
+  for (int s = 0; s < set.num_sequences(); ++s) {
+    const Eigen::MatrixXd z =
+        six.Normalize(EncodeFeatures(Representation::kSixD, set.motions[s].values));
+    EXPECT_TRUE(CompareMatrices(
+        series.values.middleRows(series.sequence_offset[s], set.motions[s].num_frames()),
+        z.transpose(), 0.0));
+  }
+  // Test windows: per group, column w = the window's normalised frames.
+  const TestWindowSelection sel = SelectP1TestWindows(set);
+  const TestWindowData data = BuildTestWindows(set, sel, six);
+  ASSERT_EQ(data.num_windows(), sel.num_windows());
+  int expected_test = 0;
+  for (const Motion& m : set.motions) expected_test += (m.num_frames() - 62 - 1) / 25 + 1;
+  EXPECT_EQ(sel.num_windows(), expected_test);
+  for (int w = 0; w < data.num_windows(); w += 7) {
+    const WindowRef& ref = data.windows[w];
+    const long row = series.sequence_offset[ref.sequence] + ref.start;
+    for (int g : {0, 17, six.num_groups() - 1}) {
+      ASSERT_TRUE(
+          CompareMatrices(data.input[g].col(w), series.values.col(g).segment(row, 12), 0.0));
+      ASSERT_TRUE(
+          CompareMatrices(data.target[g].col(w), series.values.col(g).segment(row + 12, 50), 0.0));
+    }
+    ASSERT_TRUE(CompareMatrices(TrueFutureValues(set, ref, data.window),
+                                set.motions[ref.sequence].values.middleCols(ref.start + 12, 50),
+                                0.0));
+  }
+  EXPECT_THROW(TrueFutureValues(set, WindowRef{0, set.motions[0].num_frames() - 10}, data.window),
+               std::invalid_argument);
+}
+
 // Everything that needs all P1 training frames, in one test so the data is read once.
 TEST(DatasetTest, P1TrainingPruningNormalisationAndWindows) {
+  if (kSanitized) GTEST_SKIP() << "all P1 training data: too slow under the sanitizers";
   const MotionSet train = LoadMotions(DataRoot(), TrainingSubjects(Protocol::kP1));
   EXPECT_EQ(train.num_sequences(), 150 - 16 - 4);  // 16 absent in S5/S7, 4 removed in S6/S8
 

@@ -164,6 +164,17 @@ TEST(MotionIoTest, EmptyFileAndEmptyLine) {
   EXPECT_THAT(ReadError(dir / "empty.txt.gz"), HasSubstr("empty.txt.gz: empty file"));
 }
 
+TEST(MotionIoTest, ManyShortLinesFailFastAtTheFirstBadOne) {
+  // 10^7 newlines would be 7.9 GB of values if allocated up front; the error comes first.
+  const std::string newlines(10'000'000, '\n');
+  EXPECT_THAT([&] { ParseArchiveText(newlines, "nl.txt"); },
+              ThrowsMessage<InputError>(StartsWith("nl.txt:1: expected 99 comma-separated")));
+  std::string text = ReadFile(TestDataDir() / "good.txt");
+  for (int i = 0; i < 100000; ++i) text += "1,2\n";
+  EXPECT_THAT([&] { ParseArchiveText(text, "short.txt"); },
+              ThrowsMessage<InputError>(StartsWith("short.txt:5: expected 99 values, found 2")));
+}
+
 TEST(MotionIoTest, TruncatedText) {
   EXPECT_THAT(ReadError(Path("truncated.txt")),
               AllOf(StartsWith(Path("truncated.txt") + ":3: expected 99 values, found "),

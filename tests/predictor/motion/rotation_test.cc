@@ -145,6 +145,26 @@ TEST(RotationTest, QuaternionConvention) {
                               Eigen::Matrix3d::Identity(), kTol));
 }
 
+TEST(RotationTest, ExpmapToQuaternionDirect) {
+  std::mt19937 gen(9);
+  std::uniform_real_distribution<double> u(-2.5, 2.5);
+  for (int i = 0; i < 1000; ++i) {
+    const double scale = std::pow(10.0, -9.0 * (i % 4) / 3.0);  // 1 .. 1e-9
+    const Eigen::Vector3d r = scale * Eigen::Vector3d(u(gen), u(gen), u(gen));
+    const Eigen::Quaterniond q = ExpmapToQuaternion(r);
+    EXPECT_NEAR(q.norm(), 1.0, kTol);
+    EXPECT_GE(q.w(), 0.0);
+    EXPECT_TRUE(
+        CompareMatrices(q.coeffs(), RotationToQuaternion(ExactExpmapToRotation(r)).coeffs(), kTol));
+  }
+  // theta > pi: the same rotation as the angle 2 pi - theta about -axis, with w >= 0.
+  const Eigen::Vector3d big(0, 0, 1.5 * kPi);
+  const Eigen::Quaterniond q = ExpmapToQuaternion(big);
+  EXPECT_GE(q.w(), 0.0);
+  EXPECT_TRUE(CompareMatrices(QuaternionToRotation(q), ExactExpmapToRotation(big), kTol));
+  EXPECT_EQ(ExpmapToQuaternion(Eigen::Vector3d::Zero()).w(), 1.0);
+}
+
 TEST(RotationTest, SixDLayoutAndGramSchmidt) {
   const Eigen::Matrix3d R = Rz(0.3) * Ry(-0.4) * Rx(1.2);
   const Vector6d v = RotationToSixD(R);

@@ -116,6 +116,7 @@ struct LoadOptions {
 /// not an error: this copy of the archive lacks 26 of 210 (evaluation.md 1).
 struct MotionSet {
   std::vector<Motion> motions;       ///< (S) the sequences present, canonical order
+  std::vector<int> file_num_frames;  ///< (S) frames in each file (50 Hz), before downsampling
   std::vector<SequenceId> missing;   ///< sequences whose file is absent, canonical order
   std::vector<SequenceId> excluded;  ///< sequences left out on purpose (S11 directions_2)
 
@@ -142,7 +143,8 @@ int FeatureIndex(Representation rep, int joint, int component);
 
 /// Encodes archive frames values (99 x T) as features (D x T). Expmap features are the archive's
 /// own values (no round trip through a matrix, so exact zeros stay exact); quaternion features
-/// are (w, x, y, z) with w >= 0 of R_PJ = ExpmapToRotation(r_PJ); 6D the first two columns.
+/// are (w, x, y, z) = ExpmapToQuaternion(r_PJ), w >= 0; 6D features are RotationToSixD of
+/// ExpmapToRotation(r_PJ), MA's matrix, as in the reference pipeline.
 /// @throws std::invalid_argument if values.rows() != 99.
 Eigen::MatrixXd EncodeFeatures(Representation rep, const Eigen::Ref<const Eigen::MatrixXd>& values);
 
@@ -190,8 +192,32 @@ struct FeatureNormalization {
   bool IsValid(std::string* error) const;
 };
 
-/// Mean and population std of every feature over all frames of all sequences of training_set
-/// (at its frame rate; 25 Hz for the protocols), and the active features among them.
+/// Mean and sum of squared deviations of every feature over the frames added so far. Exact
+/// two-pass sums per batch of frames, merged with Chan et al.'s pairwise update: statistics
+/// over many sequences (or subjects) need one batch in memory at a time, and merging the
+/// moments of two sets gives the moments of their union.
+struct FeatureMoments {
+  explicit FeatureMoments(Representation rep = Representation::kSixD);
+  Representation representation;
+  double count = 0.0;    ///< frames added
+  Eigen::VectorXd mean;  ///< (D)
+  Eigen::VectorXd m2;    ///< (D) sum over frames of (feature - mean)^2
+
+  /// Adds frames of features (D x T). @throws std::invalid_argument if rows != D.
+  void AddFeatures(const Eigen::Ref<const Eigen::MatrixXd>& features);
+  /// Adds every frame of every sequence of set (EncodeFeatures of each).
+  void AddMotions(const MotionSet& set);
+  /// Adds other's frames. @throws std::invalid_argument if the representations differ.
+  void Merge(const FeatureMoments& other);
+};
+
+/// The active features (population std = sqrt(m2 / count) > threshold) with their mean and std;
+/// feature_mean is the mean of every feature. @throws std::invalid_argument if count == 0.
+FeatureNormalization CalcFeatureNormalization(const FeatureMoments& moments,
+                                              const FeatureNormalizationOptions& options = {});
+
+/// CalcFeatureNormalization of the moments of all frames of all sequences of training_set (at
+/// its frame rate; 25 Hz for the protocols). 6D on the P1 training subjects: 96 groups.
 /// @throws std::invalid_argument if training_set has no frames or options are invalid.
 FeatureNormalization CalcFeatureNormalization(Representation rep, const MotionSet& training_set,
                                               const FeatureNormalizationOptions& options = {});

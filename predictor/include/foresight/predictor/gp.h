@@ -199,18 +199,19 @@ struct GpWorkspace {
   Eigen::MatrixXd h;                        ///< (M x L) h_l = Λ_l m_l after the last NG step
   // Internal buffers of gp_elbo.cc (per inducing set s, per latent l).
   Eigen::VectorXd x_sqnorm, tau, tmp_b, tmp_m, tmp_m2;
-  std::vector<Eigen::VectorXd> z_sqnorm;        ///< (sets) M
-  std::vector<Eigen::MatrixXd> cross, r2;       ///< (sets) M x B: ZᵀX, ‖z − x‖²
-  std::vector<Eigen::MatrixXd> zz, r2zz;        ///< (sets) M x M
-  std::vector<Eigen::MatrixXd> a, t, phi, chi;  ///< (L) M x B: A (α), CᵀA, φ, sχ/ℓ²
-  std::vector<Eigen::MatrixXd> chol, phizz, chizz, q, kinv;  ///< (L) M x M
-  Eigen::MatrixXd g_uf;                                      ///< M x B adjoint scratch
-  Eigen::MatrixXd s1, s2, s3, s4, s5;                        ///< M x M scratch
-  Eigen::MatrixXd mu_bar, resid;                             ///< F x B
-  Eigen::MatrixXd mu_bar_latent;                             ///< L x B
-  Eigen::MatrixXd new_m;                                     ///< M x L (NG step)
-  std::vector<Eigen::MatrixXd> new_c;                        ///< (L) M x M (NG step)
-  Eigen::VectorXd grad_scratch;                              ///< layout size
+  std::vector<Eigen::VectorXd> z_sqnorm;     ///< (sets) M
+  std::vector<Eigen::MatrixXd> cross, r2;    ///< (sets) M x B: ZᵀX, ‖z − x‖²
+  std::vector<Eigen::MatrixXd> zz, r2zz;     ///< (sets) M x M
+  std::vector<Eigen::MatrixXd> a, phi, chi;  ///< (L) M x B: A (α), φ, sχ/ℓ²
+  std::vector<Eigen::MatrixXd> zacc;         ///< (sets) M x B: Z̄ accumulator
+  std::vector<Eigen::MatrixXd> chol, rinv, phizz, chizz, q, kinv;  ///< (L) M x M
+  Eigen::MatrixXd g_uf;                                            ///< M x B adjoint scratch
+  Eigen::MatrixXd s1, s2, s3, s4, s5;                              ///< M x M scratch
+  Eigen::MatrixXd mu_bar, resid;                                   ///< F x B
+  Eigen::MatrixXd mu_bar_latent;                                   ///< L x B
+  Eigen::MatrixXd new_m;                                           ///< M x L (NG step)
+  std::vector<Eigen::MatrixXd> new_c;                              ///< (L) M x M (NG step)
+  Eigen::VectorXd grad_scratch;                                    ///< layout size
 };
 
 /// Computes ℒ̂ for one group on the minibatch (X, Y), its gradient with respect to every raw

@@ -113,6 +113,17 @@ class PositionTrajectory {
   std::vector<double> data_;
 };
 
+/// PositionSamples of the given joints from per-sample, per-frame skeleton positions, e.g. the
+/// p_HJ of forecast.h's PositionTrajectories: p_HJ[s][t] is (3 x 32) for sample s, frame t [m].
+/// Position p of the result is joint joints[p]; the default is KeptJoints() (skeleton.h).
+/// @throws std::invalid_argument if the samples have different frame counts, a frame has too
+/// few columns for a joint id, or a joint id is negative.
+PositionSamples MakePositionSamples(const std::vector<std::vector<Eigen::Matrix3Xd>>& p_HJ,
+                                    std::span<const int> joints = {});
+/// The same for one trajectory: p_HJ[t] is (3 x 32) [m]. Default joints: KeptJoints().
+PositionTrajectory MakePositionTrajectory(const std::vector<Eigen::Matrix3Xd>& p_HJ,
+                                          std::span<const int> joints = {});
+
 /// Positions (in the 16 kept-joint positions) left out of the "14-joint" sums and means: 0 and 3,
 /// i.e. joints 1 and 6, the hips, which sit at fixed points when the root rotation is identity
 /// (evaluation.md 7.1 item 7).

@@ -40,6 +40,10 @@ Eigen::Matrix3d ExactExpmapToRotation(const Eigen::Vector3d& r);
 /// ExactExpmapToRotation(r) = R (via the quaternion, so accurate at theta = 0 and near pi).
 Eigen::Vector3d RotationToExpmap(const Eigen::Matrix3d& R);
 
+/// The unit quaternion of exp(-[r]x), exactly: (cos(theta/2), -sin(theta/2) r/theta), sign
+/// flipped if needed so that w >= 0 (theta > pi). Series below theta = 1e-6 rad.
+Eigen::Quaterniond ExpmapToQuaternion(const Eigen::Vector3d& r);
+
 /// Unit quaternion (w, x, y, z as Eigen stores it internally) of R, with w >= 0.
 Eigen::Quaterniond RotationToQuaternion(const Eigen::Matrix3d& R);
 Eigen::Matrix3d QuaternionToRotation(const Eigen::Quaterniond& q);

@@ -10,17 +10,16 @@
 //   GpTrainingData data;  data.series = ...;  data.window_starts = ...;
 //   TrainOptions options;  GpParameters params(config, data.num_groups());
 //   InitializeGpParameters(options, data, &params);
-//   options.validation_nll = [&](const GpParameters& p) { return CalcMeanNll(p, val, val_windows); };
-//   TrainSummary summary = Train(options, data, &params);
+//   options.validation_nll = [&](const GpParameters& p) { return CalcMeanNll(p, val, val_windows);
+//   }; TrainSummary summary = Train(options, data, &params);
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "foresight/predictor/gp.h"
 
@@ -45,38 +44,39 @@ struct GpTrainingData {
 
 /// Copies windows `windows` (indices into data.window_starts) of group g into X (H x n) and
 /// Y (F x n), one column per window. @pre X, Y have at least windows.size() columns.
+/// @throws std::invalid_argument if a window index is out of range
 void GatherWindows(const GpTrainingData& data, int g, std::span<const std::int64_t> windows,
                    Eigen::Ref<Eigen::MatrixXd> X, Eigen::Ref<Eigen::MatrixXd> Y);
 
 /// One line of progress, after every epoch.
 struct EpochReport {
-  int epoch = 0;                 ///< 1-based
-  double elbo_per_datum = 0.0;   ///< mean over the epoch's iterations of Σ_g ℒ̂_g / N
-  double val_nll = 0.0;          ///< validation NLL, NaN without a validation callback
+  int epoch = 0;                    ///< 1-based
+  double elbo_per_datum = 0.0;      ///< mean over the epoch's iterations of Σ_g ℒ̂_g / N
+  double val_nll = 0.0;             ///< validation NLL, NaN without a validation callback
   double adam_learning_rate = 0.0;  ///< at the epoch's last iteration
   double ngd_step_size = 0.0;
-  double seconds = 0.0;          ///< wall time of the epoch (training + validation)
-  int num_skipped_updates = 0;   ///< group updates skipped in this epoch (Cholesky failures)
+  double seconds = 0.0;             ///< wall time of the epoch (training + validation)
+  int num_skipped_updates = 0;      ///< group updates skipped in this epoch (Cholesky failures)
   std::string BriefReport() const;  ///< "epoch 3  elbo/N -12.345  val nll 0.123  lr ..."
 };
 
 /// Options of Train and InitializeGpParameters; defaults from gp-model.md and issue 3.
 struct TrainOptions {
-  int minibatch_size = 2048;          ///< windows per iteration (the last one may be shorter)
-  double ngd_step_size = 0.4;         ///< γ of the NG step on (m, C); < 2/L for stability
-  double adam_learning_rate = 0.04;   ///< peak Adam learning rate on the hyperparameters
+  int minibatch_size = 2048;         ///< windows per iteration (the last one may be shorter)
+  double ngd_step_size = 0.4;        ///< γ of the NG step on (m, C); < 2/L for stability
+  double adam_learning_rate = 0.04;  ///< peak Adam learning rate on the hyperparameters
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.999;
-  double adam_epsilon = 1e-8;         ///< on the gradient of GPyTorch's loss −ℒ̂/N
-  int warmup_epochs = 3;              ///< linear warm-up of the Adam rate, then cosine decay
-  int max_epochs = 50;                ///< the cosine decay spans all of them
-  int patience = 10;                  ///< epochs without improvement before stopping
-  double min_delta = 0.005;           ///< an improvement lowers the best val NLL by more than this
-  std::uint64_t seed = 0;             ///< shuffling, W init, K-means (group g uses seed + g)
-  int kmeans_sample_size = 4096;      ///< windows per group the K-means runs on
-  int kmeans_max_iterations = 100;    ///< Lloyd iterations (stops early when stable)
-  int max_consecutive_failures = 5;   ///< a group failing this often in a row stops training
-  int num_threads = 0;                ///< OpenMP threads over groups; 0 = OpenMP's default
+  double adam_epsilon = 1e-8;        ///< on the gradient of GPyTorch's loss −ℒ̂/N
+  int warmup_epochs = 3;             ///< linear warm-up of the Adam rate, then cosine decay
+  int max_epochs = 50;               ///< the cosine decay spans all of them
+  int patience = 10;                 ///< epochs without improvement before stopping
+  double min_delta = 0.005;          ///< an improvement lowers the best val NLL by more than this
+  std::uint64_t seed = 0;            ///< shuffling, W init, K-means (group g uses seed + g)
+  int kmeans_sample_size = 4096;     ///< windows per group the K-means runs on
+  int kmeans_max_iterations = 100;   ///< Lloyd iterations (stops early when stable)
+  int max_consecutive_failures = 5;  ///< a group failing this often in a row stops training
+  int num_threads = 0;               ///< OpenMP threads over groups; 0 = OpenMP's default
   /// Validation NLL (lower is better), called after every epoch; empty = no early stopping and
   /// the last parameters are kept.
   std::function<double(const GpParameters&)> validation_nll;
@@ -92,13 +92,13 @@ std::string TrainStatusToString(TrainStatus status);  ///< "converged", "iterati
 struct TrainSummary {
   TrainStatus status = TrainStatus::kFailed;
   std::string message = "Train() was not called.";
-  int epochs = 0;                  ///< epochs run
-  int best_epoch = 0;              ///< whose parameters were kept (1-based; 0 = none)
-  double best_val_nll = 0.0;       ///< NaN without validation
+  int epochs = 0;             ///< epochs run
+  int best_epoch = 0;         ///< whose parameters were kept (1-based; 0 = none)
+  double best_val_nll = 0.0;  ///< NaN without validation
   double final_elbo_per_datum = 0.0;
   std::int64_t iterations = 0;
-  int num_cholesky_retries = 0;    ///< factorisations that needed jitter (all groups)
-  int num_skipped_updates = 0;     ///< group updates skipped after a failure
+  int num_cholesky_retries = 0;  ///< factorisations that needed jitter (all groups)
+  int num_skipped_updates = 0;   ///< group updates skipped after a failure
   double seconds = 0.0;
   std::string BriefReport() const;  ///< one line for the CLI
 };
@@ -125,5 +125,7 @@ TrainSummary Train(const TrainOptions& options, const GpTrainingData& data, GpPa
 /// Cov[y*]) over the windows `windows` of data, with the full F x F covariance (Woodbury).
 double CalcMeanNll(const GpParameters& params, const GpTrainingData& data,
                    std::span<const std::int64_t> windows, int num_threads = 0);
+/// The same over every window of data.
+double CalcMeanNll(const GpParameters& params, const GpTrainingData& data, int num_threads = 0);
 
 }  // namespace foresight

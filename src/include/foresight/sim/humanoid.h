@@ -33,6 +33,10 @@ struct HumanoidMjcfOptions {
   std::string rgba = "0.85 0.62 0.45 1";
   int contype = 4;      ///< collision bits (scene.h): the human touches only the robot
   int conaffinity = 2;  ///< collides with robot geoms
+  /// Contact softness against the robot (MJCF solref / solimp; solmix makes these win). A
+  /// replayed person cannot yield, so a stiff contact would shove the robot without bound.
+  std::string solref = "0.05 1";
+  std::string solimp = "0.8 0.95 0.01";
   /// Where the rest pose stands (hips) before the replay moves it: away from the robot [m].
   Eigen::Vector3d p_WH{1.6, 0.0, 0.95};
 };

@@ -79,12 +79,13 @@ class HumanReplay {
   static void ApplyToMocap(const Scene& scene, const HumanPose& pose, mjData* d);
 
  private:
-  void CalcPoseFrom(const std::array<Eigen::Quaterniond, kNumJoints>& q_PJ, double heading,
+  void CalcPoseFrom(const std::array<Eigen::Matrix3d, kNumJoints>& R_PJ, double heading,
                     const Eigen::Vector3d& T_A, double t, HumanPose* pose) const;
 
   ReplayOptions options_;
   double duration_ = 0.0;
   double hip_height_ = 0.0;
+  std::vector<std::array<Eigen::Matrix3d, kNumJoints>> keyframe_R_PJ_;     ///< (K) x 32
   std::vector<std::array<Eigen::Quaterniond, kNumJoints>> keyframe_q_PJ_;  ///< (K) x 32
   std::vector<double> keyframe_heading_;   ///< (K) psi, unwrapped [rad]
   std::vector<Eigen::Vector3d> keyframe_root_T_;  ///< (K) T_A, y = 0 [m]

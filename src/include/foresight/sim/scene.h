@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "foresight/sim/panda.h"
@@ -42,6 +43,11 @@ struct SceneOptions {
 
 /// The complete work-cell MJCF text (robot and human generated from their tables).
 std::string MakeWorkCellMjcf(const SceneOptions& options);
+
+/// The MJCF files kept in models/ (generated, never edited by hand): "workcell.xml" (the default
+/// work cell), "panda.xml" and "humanoid.xml" (each alone on a floor). Returns (file name, text).
+/// A test checks that models/ holds exactly this text; FORESIGHT_UPDATE_MODELS=1 rewrites it.
+std::vector<std::pair<std::string, std::string>> MakeModelFiles();
 
 /// Ids into the compiled model, looked up once by name.
 struct SceneIndex {

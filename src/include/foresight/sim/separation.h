@@ -37,8 +37,8 @@ struct SegmentClosestPoints {
 
 /// Closest points of segments a0-a1 and b0-b1 (clamped parametric solution). A degenerate
 /// segment (length below 1e-12 m) is treated as a point; for parallel segments one of the
-/// (non-unique) closest pairs is returned. Symmetric: swapping a and b swaps s/t and p_a/p_b
-/// and gives the same distance.
+/// (non-unique) closest pairs is returned. Symmetric: swapping a and b gives the same distance
+/// (and, where the closest pair is unique, swaps s/t and p_a/p_b).
 SegmentClosestPoints CalcSegmentClosestPoints(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
                                               const Eigen::Vector3d& b0, const Eigen::Vector3d& b1);
 

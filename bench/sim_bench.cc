@@ -1,0 +1,104 @@
+// Simulation speed (issue 5 targets): physics + replay + separation without video (>= 20x real
+// time on one core) and offscreen rendering at 640x480 with shadows off (>= 25 frames/s).
+//   build/sim_bench --benchmark_min_time=2
+// The "rtf" counter is simulated seconds per wall second; "fps" is frames per wall second (wall
+// time: llvmpipe renders on its own threads). Numbers depend on machine load.
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <vector>
+
+#include "foresight/predictor/motion_io.h"
+#include "foresight/sim/render.h"
+#include "foresight/sim/replay.h"
+#include "foresight/sim/run.h"
+#include "foresight/sim/scenario.h"
+#include "foresight/sim/scene.h"
+#include "foresight/sim/separation.h"
+
+namespace foresight::sim {
+namespace {
+
+const std::filesystem::path kDataRoot = std::filesystem::path(FORESIGHT_BENCH_SHARED_DIR) / "data/h3.6m";
+
+const Motion& S9Walking() {
+  static const Motion motion = ReadMotion(kDataRoot, SequenceId{"S9", "walking", 1});
+  return motion;
+}
+
+// One control period (0.01 s) = separation of every robot capsule against every human part,
+// then 5 physics steps of 2 ms with the person's mocap bones updated from the replay each step.
+void BM_PhysicsReplaySeparation(benchmark::State& state) {
+  InstallMujocoHandlers();
+  Scene scene;
+  ReplayOptions options;
+  options.position = Eigen::Vector3d(1.0, 0, 0);
+  options.yaw = 3.14159;
+  options.apply_root_motion = true;
+  const HumanReplay replay(S9Walking(), 0, 40.0, options);
+  const mjModel* m = scene.model();
+  mjData* d = scene.mutable_data();
+  HumanPose pose;
+  std::vector<Capsule> robot(scene.index().robot_geom.size());
+  double sim_time = 0, checksum = 0;
+  for (auto _ : state) {
+    if (d->time > 39.0) mj_resetData(m, d), scene.SetRobotState(Panda().q_ready);
+    replay.CalcPose(d->time, &pose);
+    const auto human = CalcHumanCapsules(pose.p_WJ);
+    for (size_t i = 0; i < robot.size(); ++i) {
+      const int g = scene.index().robot_geom[i];
+      const Eigen::Vector3d c(d->geom_xpos + 3 * g);
+      const Eigen::Vector3d z(d->geom_xmat[9 * g + 2], d->geom_xmat[9 * g + 5], d->geom_xmat[9 * g + 8]);
+      robot[i] = Capsule{c - m->geom_size[3 * g + 1] * z, c + m->geom_size[3 * g + 1] * z,
+                         m->geom_size[3 * g]};
+    }
+    checksum += CalcMinSeparation(robot, human).min_separation;
+    for (int k = 0; k < 5; ++k) {
+      replay.CalcPose(d->time + m->opt.timestep, &pose);
+      HumanReplay::ApplyToMocap(scene, pose, d);
+      scene.ApplyGravityCompensation();
+      mj_step(m, d);
+    }
+    sim_time += 5 * m->opt.timestep;
+  }
+  benchmark::DoNotOptimize(checksum);
+  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_PhysicsReplaySeparation)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// The whole run loop (IK, trajectory, reactive controller, metrics, log) without video.
+void BM_RunScenarioNoVideo(benchmark::State& state) {
+  const Scenario scenario =
+      ReadScenario(std::filesystem::path(FORESIGHT_SCENARIOS_DIR) / "smoke.yaml", kDataRoot);
+  RunOptions options;
+  options.out_dir = std::filesystem::temp_directory_path() / "foresight_sim_bench";
+  options.data_root = kDataRoot;
+  options.no_video = true;
+  double sim_time = 0;
+  for (auto _ : state) {
+    const RunSummary summary = RunScenario(scenario, options);
+    sim_time += summary.t_end;
+  }
+  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_RunScenarioNoVideo)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One 640x480 frame from the overview camera (state.range(0): shadows on/off).
+void BM_Render640x480(benchmark::State& state) {
+  InstallMujocoHandlers();
+  Scene scene;
+  RenderOptions options;
+  options.shadows = state.range(0) != 0;
+  OffscreenRenderer renderer(scene.model(), options);
+  std::vector<unsigned char> rgb;
+  int frames = 0;
+  for (auto _ : state) {
+    renderer.Render(scene.model(), scene.mutable_data(), {{"d", "0.5 m"}, {"alpha", "1.00"}}, &rgb);
+    ++frames;
+  }
+  state.counters["fps"] = benchmark::Counter(frames, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Render640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace foresight::sim

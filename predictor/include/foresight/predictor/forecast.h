@@ -1,0 +1,114 @@
+// Forecasting with a trained predictor: the GP's distribution over the next F frames of every
+// modelled joint dimension (Forecast), samples of whole-body futures, and the positions those
+// imply through forward kinematics (Occupancy), which is what the safety controller consumes.
+//
+//   MotionPredictor predictor(LoadPredictorModel("models/p1_6d.fsgp"));
+//   Forecast f = predictor.CalcForecast(past_values);     // past_values: 99 x H archive frames
+//   Occupancy occ = predictor.CalcOccupancy(f, past_values.rightCols(1), {});  // positions [m]
+//
+// Frames: positions are p_HJ, joint origins in the human root frame H with the archive's axes
+// (+y up), root rotation identity (the protocol's FK), in metres. The simulation places H in
+// the world. Step k = 0 is the last observed frame; steps k = 1..F are 1/25 s apart.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "foresight/predictor/gp.h"
+#include "foresight/predictor/model_file.h"
+
+namespace foresight {
+
+/// The forecast of one window, per group g (active feature), in the representation's units
+/// (de-normalised): y_g ~ N(mean.col(g), psi_g psi_gᵀ + diag(noise_var.col(g))).
+struct Forecast {
+  int num_groups = 0;
+  int num_steps = 0;          ///< F
+  int num_latents = 0;        ///< L
+  Eigen::MatrixXd mean;       ///< (F x G) predictive mean
+  Eigen::MatrixXd psi;        ///< (F x L G) group g's low-rank factor in columns [gL, gL + L)
+  Eigen::MatrixXd noise_var;  ///< (F x G) the diagonal part (likelihood noise + jitter)
+
+  /// (F x F) full covariance of group g. @throws std::invalid_argument if g is out of range.
+  Eigen::MatrixXd CalcCovariance(int g) const;
+};
+
+/// How futures are drawn from a Forecast.
+enum class SamplingMode {
+  kCoherent,     ///< from the full F x F covariance: y = mean + psi ξ + sqrt(D) ε (default)
+  kIndependent,  ///< each step independently from its marginal (the paper's sampler)
+};
+std::string SamplingModeToString(SamplingMode mode);  ///< "coherent", "independent"
+/// @throws InputError naming the accepted values.
+SamplingMode StringToSamplingMode(std::string_view name);
+
+struct SamplingOptions {
+  int num_samples = 200;
+  SamplingMode mode = SamplingMode::kCoherent;
+  std::uint64_t seed = 0;
+  bool IsValid(std::string* error) const;
+};
+
+/// Per joint and step, where the person will be: the mean and covariance of the sampled
+/// positions. (F + 1) steps, step 0 the observed pose (covariance 0).
+struct Occupancy {
+  double dt = 1.0 / 25.0;                              ///< step period [s]
+  std::vector<Eigen::Matrix3Xd> mean_p_HJ;             ///< (F+1) x (3 x 32) mean positions [m]
+  std::vector<Eigen::Matrix3Xd> sigma_p_HJ;            ///< (F+1) x (3 x 32) per-axis std. dev. [m]
+  std::vector<std::vector<Eigen::Matrix3d>> cov_p_HJ;  ///< (F+1) x (32) covariances [m²]
+
+  int num_steps() const { return static_cast<int>(mean_p_HJ.size()) - 1; }
+  /// Radius of the 95 % sphere of joint j at step k: kappa · max_i sigma_i (kappa = 2.80 covers
+  /// 95 % of a 3-D Gaussian, safety.md 3.2). Body-part radii are added by the caller.
+  double CalcRadius95(int k, int j, double kappa = 2.80) const;
+};
+
+/// Sampled whole-body futures: (N) x (F) x (3 x 32) joint positions p_HJ [m].
+struct PositionTrajectories {
+  std::vector<std::vector<Eigen::Matrix3Xd>> p_HJ;  ///< [sample][step] (3 x 32), steps 1..F
+  int num_samples() const { return static_cast<int>(p_HJ.size()); }
+};
+
+/// A loaded model ready to forecast. Copyable; all methods const and thread-safe.
+class MotionPredictor {
+ public:
+  /// @throws std::invalid_argument if !model.IsValid(); std::runtime_error if a group's
+  /// factorisation fails.
+  explicit MotionPredictor(PredictorModel model);
+
+  const PredictorModel& model() const { return model_; }
+  int num_input_frames() const { return model_.window.num_input_frames; }
+  int num_output_frames() const { return model_.window.num_output_frames; }
+  int num_groups() const { return model_.norm.num_groups(); }
+
+  /// Forecast from the last H archive frames (99 x H, 25 Hz, oldest first).
+  /// @throws std::invalid_argument if past_values is not 99 x H.
+  Forecast CalcForecast(const Eigen::Ref<const Eigen::MatrixXd>& past_values) const;
+  /// Forecast from normalised group inputs (G x H), as the test windows hold them.
+  Forecast CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input) const;
+
+  /// One draw of group g's F future values (representation units) into out (F), using rng.
+  static void SampleGroup(const Forecast& forecast, int g, SamplingMode mode, std::mt19937_64* rng,
+                          Eigen::Ref<Eigen::VectorXd> out);
+  /// Draws feature trajectories: (N) x (D x F), pruned features refilled with their constants.
+  /// Sample n, group g uses the n-th draw of one generator seeded with options.seed, groups in
+  /// order, so a seed fixes every sample.
+  std::vector<Eigen::MatrixXd> SampleFeatures(const Forecast& forecast,
+                                              const SamplingOptions& options) const;
+  /// Joint positions of sampled futures (through DecodeJointRotations and FK).
+  PositionTrajectories SamplePositions(const Forecast& forecast,
+                                       const SamplingOptions& options) const;
+  /// Mean and covariance of sampled positions per joint and step; step 0 is the FK of
+  /// last_values (99, the last observed archive frame).
+  Occupancy CalcOccupancy(const Forecast& forecast,
+                          const Eigen::Ref<const Eigen::VectorXd>& last_values,
+                          const SamplingOptions& options) const;
+
+ private:
+  PredictorModel model_;
+  GpPredictor gp_;
+};
+
+}  // namespace foresight

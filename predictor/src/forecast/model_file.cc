@@ -1,0 +1,300 @@
+// Implementation of foresight/predictor/model_file.h.
+#include "foresight/predictor/model_file.h"
+
+#include <zlib.h>
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
+
+namespace foresight {
+
+namespace {
+
+constexpr char kMagic[8] = {'F', 'S', 'G', 'P', 'M', 'D', 'L', '\n'};
+
+using nlohmann::json;
+
+json ConfigToJson(const GpConfig& c) {
+  return {{"input_size", c.input_size},
+          {"output_size", c.output_size},
+          {"num_latents", c.num_latents},
+          {"num_inducing", c.num_inducing},
+          {"kernel", GpKernelToString(c.kernel)},
+          {"linear_term", c.linear_term},
+          {"scaled_linear", c.scaled_linear},
+          {"shared_inducing", c.shared_inducing},
+          {"whitened", c.whitened},
+          {"jitter_u", c.jitter_u},
+          {"jitter_f", c.jitter_f},
+          {"jitter_y", c.jitter_y},
+          {"noise_floor", c.noise_floor},
+          {"cholesky_retry_jitter", c.cholesky_retry_jitter},
+          {"cholesky_max_retries", c.cholesky_max_retries}};
+}
+
+json VectorToJson(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+// Reads field `key` of object `j` as T, naming the file and the key path on any mismatch.
+template <typename T>
+T Get(const json& j, const char* key, const std::filesystem::path& path, const std::string& where) {
+  const std::string name = where.empty() ? key : where + "." + key;
+  if (!j.is_object() || !j.contains(key)) throw InputError(path, 0, "missing field '" + name + "'");
+  try {
+    return j.at(key).get<T>();
+  } catch (const json::exception&) {
+    throw InputError(
+        path, 0,
+        "field '" + name + "' has the wrong type (" + std::string(j.at(key).type_name()) + ")");
+  }
+}
+
+Eigen::VectorXd GetVector(const json& j, const char* key, const std::filesystem::path& path,
+                          const std::string& where) {
+  const auto v = Get<std::vector<double>>(j, key, path, where);
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
+  GpConfig c;
+  c.input_size = Get<int>(j, "input_size", path, "config");
+  c.output_size = Get<int>(j, "output_size", path, "config");
+  c.num_latents = Get<int>(j, "num_latents", path, "config");
+  c.num_inducing = Get<int>(j, "num_inducing", path, "config");
+  const auto kernel = Get<std::string>(j, "kernel", path, "config");
+  if (!StringToGpKernel(kernel, &c.kernel)) {
+    throw InputError(path, 0, "config.kernel = '" + kernel + "' is not a known kernel");
+  }
+  c.linear_term = Get<bool>(j, "linear_term", path, "config");
+  c.scaled_linear = Get<bool>(j, "scaled_linear", path, "config");
+  c.shared_inducing = Get<bool>(j, "shared_inducing", path, "config");
+  c.whitened = Get<bool>(j, "whitened", path, "config");
+  c.jitter_u = Get<double>(j, "jitter_u", path, "config");
+  c.jitter_f = Get<double>(j, "jitter_f", path, "config");
+  c.jitter_y = Get<double>(j, "jitter_y", path, "config");
+  c.noise_floor = Get<double>(j, "noise_floor", path, "config");
+  c.cholesky_retry_jitter = Get<double>(j, "cholesky_retry_jitter", path, "config");
+  c.cholesky_max_retries = Get<int>(j, "cholesky_max_retries", path, "config");
+  std::string error;
+  if (!c.IsValid(&error)) throw InputError(path, 0, "bad configuration: " + error);
+  return c;
+}
+
+json ProvenanceToJson(const ModelProvenance& p) {
+  return {{"protocol", p.protocol},
+          {"training_subjects", p.training_subjects},
+          {"training_files", p.training_files},
+          {"num_training_windows", p.num_training_windows},
+          {"validation", p.validation},
+          {"seed", p.seed},
+          {"epochs", p.epochs},
+          {"best_epoch", p.best_epoch},
+          {"best_val_nll", p.best_val_nll},
+          {"train_seconds", p.train_seconds},
+          {"command", p.command}};
+}
+
+ModelProvenance ProvenanceFromJson(const json& j, const std::filesystem::path& path) {
+  ModelProvenance p;
+  const std::string w = "provenance";
+  p.protocol = Get<std::string>(j, "protocol", path, w);
+  p.training_subjects = Get<std::vector<std::string>>(j, "training_subjects", path, w);
+  p.training_files = Get<std::vector<std::string>>(j, "training_files", path, w);
+  p.num_training_windows = Get<long>(j, "num_training_windows", path, w);
+  p.validation = Get<std::string>(j, "validation", path, w);
+  p.seed = Get<std::uint64_t>(j, "seed", path, w);
+  p.epochs = Get<int>(j, "epochs", path, w);
+  p.best_epoch = Get<int>(j, "best_epoch", path, w);
+  // NaN is written as null by nlohmann::json.
+  p.best_val_nll = j.contains("best_val_nll") && j["best_val_nll"].is_null()
+                       ? std::numeric_limits<double>::quiet_NaN()
+                       : Get<double>(j, "best_val_nll", path, w);
+  p.train_seconds = Get<double>(j, "train_seconds", path, w);
+  p.command = Get<std::string>(j, "command", path, w);
+  return p;
+}
+
+template <typename T>
+void Append(std::string* out, const T& value) {
+  out->append(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+// A cursor over the file's bytes that names the file when it runs out.
+class Reader {
+ public:
+  Reader(std::string_view bytes, const std::filesystem::path& path) : bytes_(bytes), path_(path) {}
+  template <typename T>
+  T Read(const char* what) {
+    T value;
+    std::memcpy(&value, Take(sizeof(T), what).data(), sizeof(T));
+    return value;
+  }
+  std::string_view Take(std::size_t n, const char* what) {
+    if (n > bytes_.size() - pos_) {
+      throw InputError(path_, 0,
+                       "truncated: " + std::string(what) + " needs " + std::to_string(n) +
+                           " bytes at offset " + std::to_string(pos_) + ", the file has " +
+                           std::to_string(bytes_.size() - pos_) + " left");
+    }
+    const auto out = bytes_.substr(pos_, n);
+    pos_ += n;
+    return out;
+  }
+  std::size_t position() const { return pos_; }
+  std::size_t remaining() const { return bytes_.size() - pos_; }
+
+ private:
+  std::string_view bytes_;
+  const std::filesystem::path& path_;
+  std::size_t pos_ = 0;
+};
+
+std::uint32_t Crc32(std::string_view bytes) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  // zlib takes uInt lengths; feed large buffers in pieces.
+  std::size_t pos = 0;
+  while (pos < bytes.size()) {
+    const std::size_t n = std::min<std::size_t>(bytes.size() - pos, 1u << 30);
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(bytes.data() + pos), static_cast<uInt>(n));
+    pos += n;
+  }
+  return static_cast<std::uint32_t>(crc);
+}
+
+}  // namespace
+
+bool PredictorModel::IsValid(std::string* error) const {
+  std::string e;
+  const GpConfig& c = params.config();
+  if (!c.IsValid(&e)) {
+  } else if (params.num_groups() != norm.num_groups()) {
+    e = "PredictorModel: " + std::to_string(params.num_groups()) + " GP groups but " +
+        std::to_string(norm.num_groups()) + " active features";
+  } else if (c.input_size != window.num_input_frames || c.output_size != window.num_output_frames) {
+    e = "PredictorModel: GP sizes H = " + std::to_string(c.input_size) +
+        ", F = " + std::to_string(c.output_size) +
+        " differ from the window's H = " + std::to_string(window.num_input_frames) +
+        ", F = " + std::to_string(window.num_output_frames);
+  } else if (!norm.IsValid(&e)) {
+  }
+  if (error != nullptr) *error = e;
+  return e.empty();
+}
+
+void SavePredictorModel(const PredictorModel& model, const std::filesystem::path& path) {
+  std::string error;
+  FORESIGHT_THROW_UNLESS(model.IsValid(&error), error);
+  const json header = {
+      {"format", "foresight GP motion predictor"},
+      {"format_version", kModelFormatVersion},
+      {"config", ConfigToJson(model.params.config())},
+      {"num_groups", model.params.num_groups()},
+      {"representation", RepresentationToString(model.norm.representation)},
+      {"window",
+       {{"num_input_frames", model.window.num_input_frames},
+        {"num_output_frames", model.window.num_output_frames},
+        {"stride", model.window.stride}}},
+      {"active", model.norm.active},
+      {"norm_mean", VectorToJson(model.norm.mean)},
+      {"norm_std", VectorToJson(model.norm.std)},
+      {"feature_mean", VectorToJson(model.norm.feature_mean)},
+      {"provenance", ProvenanceToJson(model.provenance)},
+  };
+  const std::string text = header.dump(1);
+  const Eigen::VectorXd& data = model.params.data();
+  std::string bytes;
+  bytes.reserve(64 + text.size() + sizeof(double) * static_cast<std::size_t>(data.size()));
+  bytes.append(kMagic, sizeof(kMagic));
+  Append(&bytes, kModelFormatVersion);
+  Append(&bytes, static_cast<std::uint64_t>(text.size()));
+  bytes.append(text);
+  Append(&bytes, static_cast<std::uint64_t>(data.size()));
+  bytes.append(reinterpret_cast<const char*>(data.data()), sizeof(double) * data.size());
+  Append(&bytes, Crc32(bytes));
+  WriteFileAtomically(path, bytes);
+}
+
+PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
+  const std::string bytes = ReadFile(path);
+  Reader in(bytes, path);
+  if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    throw InputError(path, 0, "not a foresight model file (bad magic bytes)");
+  }
+  in.Take(sizeof(kMagic), "magic");
+  const auto version = in.Read<std::uint32_t>("format version");
+  if (version != kModelFormatVersion) {
+    throw InputError(path, 0,
+                     "unsupported format version " + std::to_string(version) +
+                         " (this build reads version " + std::to_string(kModelFormatVersion) + ")");
+  }
+  const auto n_json = in.Read<std::uint64_t>("header length");
+  const std::string_view text = in.Take(n_json, "JSON header");
+  const auto n_params = in.Read<std::uint64_t>("parameter count");
+  if (n_params > in.remaining() / sizeof(double)) {
+    throw InputError(path, 0,
+                     "truncated: " + std::to_string(n_params) +
+                         " parameters declared, the file holds at most " +
+                         std::to_string(in.remaining() / sizeof(double)));
+  }
+  const std::string_view param_bytes = in.Take(n_params * sizeof(double), "parameters");
+  const std::size_t checked = in.position();
+  const auto stored_crc = in.Read<std::uint32_t>("checksum");
+  if (in.remaining() != 0) {
+    throw InputError(path, 0,
+                     std::to_string(in.remaining()) + " unexpected bytes after the checksum");
+  }
+  const std::uint32_t crc = Crc32(std::string_view(bytes).substr(0, checked));
+  if (crc != stored_crc) {
+    throw InputError(path, 0,
+                     "checksum mismatch (stored " + std::to_string(stored_crc) + ", computed " +
+                         std::to_string(crc) + "): the file is corrupt");
+  }
+
+  json header;
+  try {
+    header = json::parse(text);
+  } catch (const json::exception& e) {
+    throw InputError(path, 0, std::string("bad JSON header: ") + e.what());
+  }
+  PredictorModel model;
+  const GpConfig config = ConfigFromJson(Get<json>(header, "config", path, ""), path);
+  const int num_groups = Get<int>(header, "num_groups", path, "");
+  if (num_groups < 0) throw InputError(path, 0, "num_groups = " + std::to_string(num_groups));
+  model.params = GpParameters(config, num_groups);
+  if (static_cast<std::uint64_t>(model.params.data().size()) != n_params) {
+    throw InputError(path, 0,
+                     "wrong sizes: the configuration needs " +
+                         std::to_string(model.params.data().size()) +
+                         " parameters, the file holds " + std::to_string(n_params));
+  }
+  std::memcpy(model.params.data().data(), param_bytes.data(), param_bytes.size());
+
+  model.norm.representation =
+      StringToRepresentation(Get<std::string>(header, "representation", path, ""));
+  model.norm.active = Get<std::vector<int>>(header, "active", path, "");
+  model.norm.mean = GetVector(header, "norm_mean", path, "");
+  model.norm.std = GetVector(header, "norm_std", path, "");
+  model.norm.feature_mean = GetVector(header, "feature_mean", path, "");
+  const json& window = Get<json>(header, "window", path, "");
+  model.window.num_input_frames = Get<int>(window, "num_input_frames", path, "window");
+  model.window.num_output_frames = Get<int>(window, "num_output_frames", path, "window");
+  model.window.stride = Get<int>(window, "stride", path, "window");
+  model.provenance = ProvenanceFromJson(Get<json>(header, "provenance", path, ""), path);
+  if (model.norm.num_features() != NumFeatures(model.norm.representation)) {
+    throw InputError(path, 0,
+                     "wrong sizes: feature_mean has " + std::to_string(model.norm.num_features()) +
+                         " entries, " + RepresentationToString(model.norm.representation) +
+                         " needs " + std::to_string(NumFeatures(model.norm.representation)));
+  }
+  std::string error;
+  if (!model.IsValid(&error)) throw InputError(path, 0, "wrong sizes: " + error);
+  if (!model.params.data().allFinite()) throw InputError(path, 0, "parameters hold NaN or Inf");
+  return model;
+}
+
+}  // namespace foresight

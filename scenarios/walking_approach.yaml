@@ -1,0 +1,37 @@
+# S9 walks into the cell: the recording's root motion carries the person from 2.5 m away toward
+# the table while the robot keeps picking and placing; the reactive controller slows and stops it.
+name: walking_approach
+seed: 1
+physics_timestep: 0.002
+control_period: 0.01
+data:
+  subject: S9
+  action: walking
+  subaction: 1
+  start_frame: 0
+  duration: 12.0
+person:
+  position: [2.5, 0.0, 0.0]   # on the floor, 2.5 m in front of the robot
+  yaw_deg: 180                # walking toward the robot (-x)
+  apply_root_motion: true
+robot:
+  base_position: [0.0, 0.0, 0.75]
+  waypoints:
+    - [0.50, 0.30, 0.85]
+    - [0.45, 0.00, 1.05]
+    - [0.50, -0.30, 0.85]
+    - [0.45, 0.00, 1.05]
+  joint_speed_fraction: 0.5
+  profile: quintic
+  dwell_time: 0.2
+controller:
+  mode: reactive
+  human_speed_rule: iso13855
+  scaling_law: linear
+recording:
+  video: true
+  camera: overview
+  width: 640
+  height: 480
+  fps: 25
+  overlay: true

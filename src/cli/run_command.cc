@@ -1,0 +1,87 @@
+// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR]`: validates the scenario, runs
+// it headless with a progress line, and writes video.mp4, log.csv, summary.json and the resolved
+// scenario.yaml into DIR (run.h). Ctrl-C stops the run cleanly: the outputs are still written,
+// with "complete": false, and the exit code is 130. A video failure exits with code 1 after the
+// logs are written.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "commands.h"
+#include "foresight/predictor/motion_io.h"
+#include "foresight/sim/run.h"
+#include "foresight/sim/scenario.h"
+
+namespace foresight::cli {
+
+namespace {
+
+struct RunCommandOptions {
+  std::string scenario;   ///< the scenario file
+  std::string out;        ///< output directory
+  std::string data;       ///< dataset root flag (empty: $H36M_DIR, else the default)
+  bool no_video = false;  ///< skip the video
+  bool quiet = false;     ///< no progress line
+};
+
+std::atomic<bool> g_stop_requested{false};
+
+void OnSigint(int) { g_stop_requested = true; }
+
+void RunRunCommand(const RunCommandOptions& options) {
+  const auto root = ResolveDataRoot(options.data);
+  const sim::Scenario scenario = sim::ReadScenario(options.scenario, root);
+  sim::RunOptions run;
+  run.out_dir = options.out;
+  run.data_root = root;
+  run.no_video = options.no_video;
+  run.progress = !options.quiet;
+  run.stop_requested = &g_stop_requested;
+  g_stop_requested = false;
+  auto previous = std::signal(SIGINT, OnSigint);
+  sim::RunSummary summary;
+  try {
+    summary = sim::RunScenario(scenario, run);
+  } catch (...) {
+    std::signal(SIGINT, previous);
+    throw;
+  }
+  std::signal(SIGINT, previous);
+  std::printf("run %s: %s, %.2f s simulated in %.2f s (%.1fx real time)\n", scenario.name.c_str(),
+              summary.complete ? "complete" : "INCOMPLETE", summary.t_end, summary.run_wall_time,
+              summary.rtf);
+  std::printf("  d_min = %.3f m at t = %.2f s, violations %d (%.2f s), protective stops %d, "
+              "contacts %d, task cycles %d, MuJoCo warnings %d\n",
+              summary.d_min, summary.t_dmin, summary.n_violation, summary.t_violation,
+              summary.n_pstop, summary.n_contact, summary.task_cycles, summary.mujoco_warnings);
+  std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s\n", options.out.c_str(),
+              summary.video_written ? ", video.mp4" : "");
+  if (!summary.complete && g_stop_requested) std::exit(130);
+  if (summary.video_requested && !summary.video_written) {
+    throw std::runtime_error("video: " + summary.video_error);
+  }
+  if (!summary.complete) throw std::runtime_error("run incomplete: " + summary.error);
+}
+
+}  // namespace
+
+void SetupRunCommand(CLI::App& app) {
+  auto options = std::make_shared<RunCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run", "Run a scenario headless: video.mp4, log.csv, summary.json, scenario.yaml in --out");
+  cmd->add_option("scenario", options->scenario, "Scenario YAML file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", options->out, "Output directory (created if missing)")->required();
+  cmd->add_option("--data", options->data,
+                  "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_flag("--no-video", options->no_video, "Do not render or encode the video");
+  cmd->add_flag("--quiet", options->quiet, "No progress line");
+  cmd->callback([options]() { RunRunCommand(*options); });
+}
+
+}  // namespace foresight::cli

@@ -1,0 +1,61 @@
+// Headless rendering of the work cell (safety.md 8.5): an OSMesa context made current before
+// mjr_makeContext, MuJoCo's offscreen framebuffer, a named camera, shadows off by default, a
+// text overlay, and RGB frames read back top row first.
+//
+//   OffscreenRenderer renderer(scene.model(), RenderOptions{});
+//   renderer.Render(scene.model(), scene.mutable_data(), {{"d", "0.42 m"}}, &rgb);
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+namespace foresight::sim {
+
+struct RenderOptions {
+  int width = 640;                  ///< [px], <= the model's offwidth
+  int height = 480;                 ///< [px], <= the model's offheight
+  std::string camera = "overview";  ///< a named camera of the model
+  bool shadows = false;             ///< scn.flags[mjRND_SHADOW]; costly on llvmpipe
+  int max_geoms = 4000;             ///< mjvScene capacity: model geoms plus drawn regions
+  bool IsValid(std::string* error) const;
+};
+
+/// One text overlay line: label (left column) and value (right column).
+using OverlayLine = std::pair<std::string, std::string>;
+
+/// Owns the OSMesa context, the mjvScene and the mjrContext. Not copyable; one per thread.
+class OffscreenRenderer {
+ public:
+  /// @throws std::invalid_argument if options are invalid, the camera is unknown or the size
+  ///   exceeds the model's offscreen buffer
+  /// @throws std::runtime_error if OSMesa or the offscreen framebuffer cannot be created
+  OffscreenRenderer(const mjModel* m, const RenderOptions& options);
+  ~OffscreenRenderer();
+  OffscreenRenderer(const OffscreenRenderer&) = delete;
+  OffscreenRenderer& operator=(const OffscreenRenderer&) = delete;
+
+  /// Hook called after mjv_updateScene to append decorative geoms (e.g. predicted regions,
+  /// safety.md 8.4); it must keep scn->ngeom < scn->maxgeom.
+  void set_decorator(std::function<void(mjvScene*)> decorator) { decorator_ = std::move(decorator); }
+
+  /// Renders d from the camera and returns width x height x 3 bytes (RGB, top row first).
+  /// @param[in] overlay lines drawn top-left (empty: none)
+  void Render(const mjModel* m, mjData* d, const std::vector<OverlayLine>& overlay,
+              std::vector<unsigned char>* rgb);
+
+  int width() const { return options_.width; }
+  int height() const { return options_.height; }
+
+ private:
+  struct Impl;
+  RenderOptions options_;
+  std::unique_ptr<Impl> impl_;
+  std::function<void(mjvScene*)> decorator_;
+};
+
+}  // namespace foresight::sim

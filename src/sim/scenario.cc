@@ -1,0 +1,544 @@
+// Implementation of foresight/sim/scenario.h: strict reading of scenario YAML (yaml-cpp 0.7) and
+// writing the resolved scenario back.
+#include "foresight/sim/scenario.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string_view>
+
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
+
+namespace foresight::sim {
+
+namespace {
+
+// The cameras of the work cell (scene.h).
+const std::vector<std::string>& KnownCameras() {
+  static const std::vector<std::string> cameras = {"overview", "side", "top"};
+  return cameras;
+}
+
+// Panda reach (safety.md 9.1) around its shoulder, joint 2, 0.333 m above the base [m].
+constexpr double kPandaReach = 0.855;
+constexpr double kPandaShoulderHeight = 0.333;
+// The replay's keyframe period (25 Hz, replay.h) [s].
+constexpr double kReplayKeyframeDt = 0.04;
+constexpr double kDegreesToRadians = std::numbers::pi / 180.0;
+
+std::string Join(const std::vector<std::string>& words) {
+  std::string out;
+  for (const auto& w : words) out += (out.empty() ? "" : ", ") + w;
+  return out;
+}
+
+std::string Quote(const std::string& s) { return "'" + s + "'"; }
+
+// Reads one document with positions for every message. Keys are reported as paths:
+// "controller.reaction_time", "robot.waypoints[1]".
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void Fail(const YAML::Mark& mark, const std::string& problem) const {
+    // yaml-cpp marks are 0-based; a null mark (-1) means "whole document".
+    const int line = mark.line >= 0 ? mark.line + 1 : 1;
+    const int column = mark.column >= 0 ? mark.column + 1 : 1;
+    throw InputError(file_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
+                     problem);
+  }
+
+  // Checks that `map` is a mapping whose keys are all in `known`.
+  void ExpectMap(const YAML::Node& map, const std::string& path,
+                 const std::vector<std::string>& known) const {
+    if (!map.IsMap()) {
+      Fail(map.Mark(), (path.empty() ? std::string("the scenario") : Quote(path)) +
+                           " must be a mapping of keys (known keys: " + Join(known) + ")");
+    }
+    std::vector<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      if (!it->first.IsScalar()) Fail(it->first.Mark(), "keys must be plain words");
+      const std::string key = it->first.Scalar();
+      // yaml-cpp keeps the first of two equal keys silently; a scenario must not be ambiguous.
+      if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
+        Fail(it->first.Mark(), "duplicate key " + Quote(Child(path, key)));
+      }
+      seen.push_back(key);
+      if (std::find(known.begin(), known.end(), key) == known.end()) {
+        Fail(it->first.Mark(), "unknown key " + Quote(key) + " in " +
+                                   (path.empty() ? std::string("the scenario") : path) +
+                                   " (known keys: " + Join(known) + ")");
+      }
+    }
+  }
+
+  // The mark of a key in a map (for errors about its value as a whole).
+  YAML::Mark KeyMark(const YAML::Node& map, const std::string& key) const {
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      if (it->first.Scalar() == key) return it->first.Mark();
+    }
+    return map.Mark();
+  }
+
+  static std::string Child(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  YAML::Node Require(const YAML::Node& map, const std::string& path, const std::string& key) const {
+    const YAML::Node node = map[key];
+    if (!node) {
+      Fail(map.Mark(), "missing required key " + Quote(Child(path, key)));
+    }
+    if (node.IsNull()) Fail(KeyMark(map, key), Quote(Child(path, key)) + " has no value");
+    return node;
+  }
+
+  static bool Has(const YAML::Node& map, const std::string& key) { return bool(map[key]); }
+
+  double Double(const YAML::Node& node, const std::string& path) const {
+    double value = 0.0;
+    if (!node.IsScalar()) Fail(node.Mark(), Quote(path) + " must be a number");
+    try {
+      value = node.as<double>();
+    } catch (const YAML::Exception&) {
+      Fail(node.Mark(), Quote(path) + " must be a number, got " + Quote(node.Scalar()));
+    }
+    if (!std::isfinite(value)) {
+      Fail(node.Mark(), Quote(path) + " must be a finite number, got " + Quote(node.Scalar()));
+    }
+    return value;
+  }
+
+  long long Integer(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) Fail(node.Mark(), Quote(path) + " must be an integer");
+    try {
+      return node.as<long long>();
+    } catch (const YAML::Exception&) {
+      Fail(node.Mark(), Quote(path) + " must be an integer, got " + Quote(node.Scalar()));
+    }
+  }
+
+  bool Bool(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) Fail(node.Mark(), Quote(path) + " must be true or false");
+    try {
+      return node.as<bool>();
+    } catch (const YAML::Exception&) {
+      Fail(node.Mark(), Quote(path) + " must be true or false, got " + Quote(node.Scalar()));
+    }
+  }
+
+  std::string String(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) Fail(node.Mark(), Quote(path) + " must be a string");
+    return node.Scalar();
+  }
+
+  Eigen::Vector3d Vector3(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsSequence() || node.size() != 3) {
+      Fail(node.Mark(), Quote(path) + " must be a list of 3 numbers [x, y, z]");
+    }
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) v(i) = Double(node[i], path + "[" + std::to_string(i) + "]");
+    return v;
+  }
+
+  // Range checks: the message names the key and the allowed range.
+  void Range(bool ok, const YAML::Node& node, const std::string& path,
+             const std::string& requirement) const {
+    if (!ok)
+      Fail(node.Mark(),
+           Quote(path) + " = " + node.Scalar() + " is out of range; " + "must be " + requirement);
+  }
+
+  // One of `names`, converted by `convert`.
+  template <typename Enum, typename Convert>
+  Enum Choice(const YAML::Node& node, const std::string& path,
+              const std::vector<std::string>& names, Convert convert) const {
+    const std::string s = String(node, path);
+    Enum value{};
+    if (!convert(s, &value)) {
+      Fail(node.Mark(), Quote(path) + " = " + Quote(s) + "; must be one of " + Join(names));
+    }
+    return value;
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+const std::vector<std::string> kTopKeys = {"name",           "seed",       "physics_timestep",
+                                           "control_period", "data",       "person",
+                                           "robot",          "controller", "recording"};
+const std::vector<std::string> kDataKeys = {"subject", "action", "subaction", "start_frame",
+                                            "duration"};
+const std::vector<std::string> kPersonKeys = {"position", "yaw_deg", "apply_root_motion"};
+const std::vector<std::string> kRobotKeys = {"base_position", "waypoints", "joint_speed_fraction",
+                                             "profile", "dwell_time"};
+const std::vector<std::string> kRecordingKeys = {"video",  "camera", "width",
+                                                 "height", "fps",    "overlay"};
+// The controller section: the mode plus every SsmOptions field.
+const std::vector<std::string> kSsmDoubleKeys = {
+    "human_speed",         "reaction_time",     "braking_deceleration", "max_stop_time",
+    "intrusion_distance",  "human_uncertainty", "robot_uncertainty",    "contact_speed_max",
+    "alpha_increase_rate", "resume_delay",      "resume_margin",        "resume_alpha"};
+
+std::vector<std::string> ControllerKeys() {
+  std::vector<std::string> keys = {"mode", "human_speed_rule", "scaling_law"};
+  keys.insert(keys.end(), kSsmDoubleKeys.begin(), kSsmDoubleKeys.end());
+  return keys;
+}
+
+double* SsmField(SsmOptions* o, const std::string& key) {
+  if (key == "human_speed") return &o->human_speed;
+  if (key == "reaction_time") return &o->reaction_time;
+  if (key == "braking_deceleration") return &o->braking_deceleration;
+  if (key == "max_stop_time") return &o->max_stop_time;
+  if (key == "intrusion_distance") return &o->intrusion_distance;
+  if (key == "human_uncertainty") return &o->human_uncertainty;
+  if (key == "robot_uncertainty") return &o->robot_uncertainty;
+  if (key == "contact_speed_max") return &o->contact_speed_max;
+  if (key == "alpha_increase_rate") return &o->alpha_increase_rate;
+  if (key == "resume_delay") return &o->resume_delay;
+  if (key == "resume_margin") return &o->resume_margin;
+  if (key == "resume_alpha") return &o->resume_alpha;
+  return nullptr;
+}
+
+void ReadData(const Reader& r, const YAML::Node& node, const std::filesystem::path& data_root,
+              DataSourceOptions* data) {
+  const std::string path = "data";
+  r.ExpectMap(node, path, kDataKeys);
+  const YAML::Node subject = r.Require(node, path, "subject");
+  data->sequence.subject = r.String(subject, "data.subject");
+  const auto& subjects = ArchiveSubjects();
+  if (std::find(subjects.begin(), subjects.end(), data->sequence.subject) == subjects.end()) {
+    r.Fail(subject.Mark(), "'data.subject' = " + Quote(data->sequence.subject) +
+                               "; must be one of " + Join(subjects));
+  }
+  const YAML::Node action = r.Require(node, path, "action");
+  data->sequence.action = r.String(action, "data.action");
+  const auto& actions = ArchiveActions();
+  if (std::find(actions.begin(), actions.end(), data->sequence.action) == actions.end()) {
+    r.Fail(action.Mark(),
+           "'data.action' = " + Quote(data->sequence.action) + "; must be one of " + Join(actions));
+  }
+  if (Reader::Has(node, "subaction")) {
+    const YAML::Node n = node["subaction"];
+    const long long v = r.Integer(n, "data.subaction");
+    r.Range(v == 1 || v == 2, n, "data.subaction", "1 or 2");
+    data->sequence.subaction = static_cast<int>(v);
+  }
+  if (Reader::Has(node, "start_frame")) {
+    const YAML::Node n = node["start_frame"];
+    const long long v = r.Integer(n, "data.start_frame");
+    r.Range(v >= 0 && v <= 1000000, n, "data.start_frame", "in [0, 1000000]");
+    data->start_frame = static_cast<int>(v);
+  }
+  const YAML::Node duration = r.Require(node, path, "duration");
+  data->duration = r.Double(duration, "data.duration");
+  r.Range(data->duration > 0.0 && data->duration <= 3600.0, duration, "data.duration",
+          "in (0, 3600] s");
+  if (data_root.empty()) return;
+  if (!FindSequenceFile(data_root, data->sequence)) {
+    r.Fail(subject.Mark(), "recording " + data->sequence.ToString() + " (data.subject, " +
+                               "data.action, data.subaction) not found under " +
+                               (data_root / "dataset").string());
+  }
+  // The replay (replay.h) uses the even archive frames as 25 Hz keyframes from start_frame and
+  // needs the one at or after the end.
+  const int num_frames = ReadMotion(data_root, data->sequence).num_frames();
+  const int num_keyframes =
+      static_cast<int>(std::ceil(data->duration / kReplayKeyframeDt - 1e-9)) + 1;
+  const long long last_frame = data->start_frame + 2LL * (num_keyframes - 1);
+  if (last_frame >= num_frames) {
+    std::ostringstream out;
+    out << "'data.duration' = " << data->duration
+        << " s from 'data.start_frame' = " << data->start_frame
+        << " is out of range: " << data->sequence.ToString() << " has " << num_frames
+        << " frames (50 Hz) and this needs frame " << last_frame;
+    r.Fail(duration.Mark(), out.str());
+  }
+}
+
+void ReadPerson(const Reader& r, const YAML::Node& node, PersonOptions* person) {
+  const std::string path = "person";
+  r.ExpectMap(node, path, kPersonKeys);
+  const YAML::Node position = r.Require(node, path, "position");
+  person->position = r.Vector3(position, "person.position");
+  if (person->position.cwiseAbs().maxCoeff() > 50.0) {
+    r.Fail(position.Mark(),
+           "'person.position' is out of range; each coordinate must be within "
+           "50 m of the origin");
+  }
+  if (Reader::Has(node, "yaw_deg")) {
+    const YAML::Node n = node["yaw_deg"];
+    const double yaw_deg = r.Double(n, "person.yaw_deg");
+    r.Range(std::abs(yaw_deg) <= 360.0, n, "person.yaw_deg", "in [-360, 360] deg");
+    person->yaw = yaw_deg * kDegreesToRadians;
+  }
+  if (Reader::Has(node, "apply_root_motion")) {
+    person->apply_root_motion = r.Bool(node["apply_root_motion"], "person.apply_root_motion");
+  }
+}
+
+void ReadRobot(const Reader& r, const YAML::Node& node, RobotTaskOptions* robot) {
+  const std::string path = "robot";
+  r.ExpectMap(node, path, kRobotKeys);
+  if (Reader::Has(node, "base_position")) {
+    robot->base_position = r.Vector3(node["base_position"], "robot.base_position");
+  }
+  const YAML::Node waypoints = r.Require(node, path, "waypoints");
+  if (!waypoints.IsSequence() || waypoints.size() < 2) {
+    r.Fail(waypoints.Mark(),
+           "'robot.waypoints' must be a list of at least 2 positions "
+           "[x, y, z]");
+  }
+  const Eigen::Vector3d shoulder =
+      robot->base_position + Eigen::Vector3d(0.0, 0.0, kPandaShoulderHeight);
+  robot->waypoints.clear();
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    const std::string key = "robot.waypoints[" + std::to_string(i) + "]";
+    const Eigen::Vector3d p = r.Vector3(waypoints[i], key);
+    const double reach = (p - shoulder).norm();
+    if (reach > kPandaReach) {
+      std::ostringstream out;
+      out << Quote(key) << " is out of range: " << reach << " m from the robot's shoulder "
+          << "(base_position + 0.333 m z), beyond the Panda's reach of " << kPandaReach << " m";
+      r.Fail(waypoints[i].Mark(), out.str());
+    }
+    if (p.z() < robot->base_position.z()) {
+      r.Fail(waypoints[i].Mark(),
+             Quote(key) + " is out of range: below the robot base (the table top)");
+    }
+    robot->waypoints.push_back(p);
+  }
+  if (Reader::Has(node, "joint_speed_fraction")) {
+    const YAML::Node n = node["joint_speed_fraction"];
+    robot->joint_speed_fraction = r.Double(n, "robot.joint_speed_fraction");
+    r.Range(robot->joint_speed_fraction > 0.0 && robot->joint_speed_fraction <= 1.0, n,
+            "robot.joint_speed_fraction", "in (0, 1]");
+  }
+  if (Reader::Has(node, "profile")) {
+    robot->profile = r.Choice<SegmentProfile>(node["profile"], "robot.profile",
+                                              {"quintic", "trapezoidal"}, StringToSegmentProfile);
+  }
+  if (Reader::Has(node, "dwell_time")) {
+    const YAML::Node n = node["dwell_time"];
+    robot->dwell_time = r.Double(n, "robot.dwell_time");
+    r.Range(robot->dwell_time >= 0.0 && robot->dwell_time <= 60.0, n, "robot.dwell_time",
+            "in [0, 60] s");
+  }
+}
+
+void ReadController(const Reader& r, const YAML::Node& node, ControllerOptions* controller) {
+  const std::string path = "controller";
+  r.ExpectMap(node, path, ControllerKeys());
+  if (Reader::Has(node, "mode")) {
+    controller->mode = r.Choice<ControllerMode>(node["mode"], "controller.mode",
+                                                {"none", "reactive"}, StringToControllerMode);
+  }
+  SsmOptions& ssm = controller->ssm;
+  if (Reader::Has(node, "human_speed_rule")) {
+    ssm.human_speed_rule =
+        r.Choice<HumanSpeedRule>(node["human_speed_rule"], "controller.human_speed_rule",
+                                 {"fixed", "iso13855"}, StringToHumanSpeedRule);
+  }
+  if (Reader::Has(node, "scaling_law")) {
+    ssm.scaling_law = r.Choice<ScalingLaw>(node["scaling_law"], "controller.scaling_law",
+                                           {"linear", "exact"}, StringToScalingLaw);
+  }
+  for (const std::string& key : kSsmDoubleKeys) {
+    if (Reader::Has(node, key)) *SsmField(&ssm, key) = r.Double(node[key], path + "." + key);
+  }
+  std::string error;
+  if (!ssm.IsValid(&error)) {
+    // "SsmOptions::<key> = <value>; must be <range>": point at that key's value.
+    const size_t begin = error.find("::") + 2;
+    const size_t end = error.find(' ', begin);
+    const std::string key = error.substr(begin, end - begin);
+    const YAML::Node value = node[key];
+    const size_t must = error.find("must be");
+    r.Fail(value ? value.Mark() : node.Mark(),
+           Quote(path + "." + key) + " = " + (value ? value.Scalar() : std::string("?")) +
+               " is out of range; " + (must == std::string::npos ? error : error.substr(must)));
+  }
+}
+
+void ReadRecording(const Reader& r, const YAML::Node& node, RecordingOptions* recording) {
+  const std::string path = "recording";
+  r.ExpectMap(node, path, kRecordingKeys);
+  if (Reader::Has(node, "video")) recording->video = r.Bool(node["video"], "recording.video");
+  if (Reader::Has(node, "overlay")) {
+    recording->overlay = r.Bool(node["overlay"], "recording.overlay");
+  }
+  if (Reader::Has(node, "camera")) {
+    const YAML::Node n = node["camera"];
+    recording->camera = r.String(n, "recording.camera");
+    const auto& cameras = KnownCameras();
+    if (std::find(cameras.begin(), cameras.end(), recording->camera) == cameras.end()) {
+      r.Fail(n.Mark(), "'recording.camera' = " + Quote(recording->camera) + "; must be one of " +
+                           Join(cameras));
+    }
+  }
+  for (const char* key : {"width", "height"}) {
+    if (!Reader::Has(node, key)) continue;
+    const YAML::Node n = node[key];
+    const std::string name = std::string("recording.") + key;
+    const long long v = r.Integer(n, name);
+    r.Range(v >= 16 && v <= 4096 && v % 2 == 0, n, name, "even and in [16, 4096] px");
+    (std::string_view(key) == "width" ? recording->width : recording->height) = static_cast<int>(v);
+  }
+  if (Reader::Has(node, "fps")) {
+    const YAML::Node n = node["fps"];
+    recording->fps = r.Double(n, "recording.fps");
+    r.Range(recording->fps > 0.0 && recording->fps <= 120.0, n, "recording.fps", "in (0, 120]");
+  }
+}
+
+}  // namespace
+
+Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path& path_for_errors,
+                       const std::filesystem::path& data_root) {
+  const Reader r(path_for_errors.string());
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    r.Fail(e.mark, "YAML syntax error: " + e.msg);
+  }
+  Scenario s;
+  s.source = path_for_errors;
+  s.name = path_for_errors.stem().string();
+  if (!root || root.IsNull()) {
+    r.Fail(YAML::Mark::null_mark(), "the scenario is empty (known keys: " + Join(kTopKeys) + ")");
+  }
+  r.ExpectMap(root, "", kTopKeys);
+  if (Reader::Has(root, "name")) {
+    const YAML::Node n = root["name"];
+    s.name = r.String(n, "name");
+    if (s.name.empty()) r.Fail(n.Mark(), "'name' must not be empty");
+  }
+  if (Reader::Has(root, "seed")) {
+    const YAML::Node n = root["seed"];
+    const long long seed = r.Integer(n, "seed");
+    r.Range(seed >= 0, n, "seed", ">= 0");
+    s.seed = static_cast<std::uint64_t>(seed);
+  }
+  if (Reader::Has(root, "physics_timestep")) {
+    const YAML::Node n = root["physics_timestep"];
+    s.physics_timestep = r.Double(n, "physics_timestep");
+    r.Range(s.physics_timestep > 0.0 && s.physics_timestep <= 0.01, n, "physics_timestep",
+            "in (0, 0.01] s");
+  }
+  if (Reader::Has(root, "control_period")) {
+    const YAML::Node n = root["control_period"];
+    s.control_period = r.Double(n, "control_period");
+    r.Range(s.control_period > 0.0 && s.control_period <= 0.1, n, "control_period",
+            "in (0, 0.1] s");
+  }
+  {
+    const double ratio = s.control_period / s.physics_timestep;
+    const YAML::Node n = Reader::Has(root, "control_period")     ? root["control_period"]
+                         : Reader::Has(root, "physics_timestep") ? root["physics_timestep"]
+                                                                 : root;
+    if (ratio < 1.0 - 1e-9 || std::abs(ratio - std::round(ratio)) > 1e-6) {
+      std::ostringstream out;
+      out << "'control_period' = " << s.control_period << " is out of range; must be a "
+          << "whole multiple of physics_timestep = " << s.physics_timestep;
+      r.Fail(n.Mark(), out.str());
+    }
+  }
+  ReadData(r, r.Require(root, "", "data"), data_root, &s.data);
+  ReadPerson(r, r.Require(root, "", "person"), &s.person);
+  ReadRobot(r, r.Require(root, "", "robot"), &s.robot);
+  if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
+  if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
+  return s;
+}
+
+Scenario ReadScenario(const std::filesystem::path& path, const std::filesystem::path& data_root) {
+  return ParseScenario(ReadFile(path), path, data_root);
+}
+
+namespace {
+
+// The shortest text that reads back as the same double (to_chars), emitted as a plain scalar.
+std::string Num(double x) {
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), x);
+  FORESIGHT_DEMAND(result.ec == std::errc());
+  return std::string(buffer, result.ptr);
+}
+
+void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
+  out << YAML::Flow << YAML::BeginSeq << Num(v.x()) << Num(v.y()) << Num(v.z()) << YAML::EndSeq;
+}
+
+}  // namespace
+
+std::string WriteScenarioYaml(const Scenario& s) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "name" << YAML::Value << YAML::DoubleQuoted << s.name;
+  out << YAML::Key << "seed" << YAML::Value << s.seed;
+  out << YAML::Key << "physics_timestep" << YAML::Value << Num(s.physics_timestep);
+  out << YAML::Key << "control_period" << YAML::Value << Num(s.control_period);
+
+  out << YAML::Key << "data" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "subject" << YAML::Value << s.data.sequence.subject;
+  out << YAML::Key << "action" << YAML::Value << s.data.sequence.action;
+  out << YAML::Key << "subaction" << YAML::Value << s.data.sequence.subaction;
+  out << YAML::Key << "start_frame" << YAML::Value << s.data.start_frame;
+  out << YAML::Key << "duration" << YAML::Value << Num(s.data.duration);
+  out << YAML::EndMap;
+
+  out << YAML::Key << "person" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "position" << YAML::Value;
+  EmitVector(out, s.person.position);
+  out << YAML::Key << "yaw_deg" << YAML::Value << Num(s.person.yaw / kDegreesToRadians);
+  out << YAML::Key << "apply_root_motion" << YAML::Value << s.person.apply_root_motion;
+  out << YAML::EndMap;
+
+  out << YAML::Key << "robot" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "base_position" << YAML::Value;
+  EmitVector(out, s.robot.base_position);
+  out << YAML::Key << "waypoints" << YAML::Value << YAML::BeginSeq;
+  for (const auto& p : s.robot.waypoints) EmitVector(out, p);
+  out << YAML::EndSeq;
+  out << YAML::Key << "joint_speed_fraction" << YAML::Value << Num(s.robot.joint_speed_fraction);
+  out << YAML::Key << "profile" << YAML::Value << SegmentProfileToString(s.robot.profile);
+  out << YAML::Key << "dwell_time" << YAML::Value << Num(s.robot.dwell_time);
+  out << YAML::EndMap;
+
+  out << YAML::Key << "controller" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "mode" << YAML::Value << ControllerModeToString(s.controller.mode);
+  SsmOptions ssm = s.controller.ssm;
+  out << YAML::Key << "human_speed_rule" << YAML::Value
+      << HumanSpeedRuleToString(ssm.human_speed_rule);
+  out << YAML::Key << "scaling_law" << YAML::Value << ScalingLawToString(ssm.scaling_law);
+  for (const std::string& key : kSsmDoubleKeys) {
+    out << YAML::Key << key << YAML::Value << Num(*SsmField(&ssm, key));
+  }
+  out << YAML::EndMap;
+
+  out << YAML::Key << "recording" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "video" << YAML::Value << s.recording.video;
+  out << YAML::Key << "camera" << YAML::Value << s.recording.camera;
+  out << YAML::Key << "width" << YAML::Value << s.recording.width;
+  out << YAML::Key << "height" << YAML::Value << s.recording.height;
+  out << YAML::Key << "fps" << YAML::Value << Num(s.recording.fps);
+  out << YAML::Key << "overlay" << YAML::Value << s.recording.overlay;
+  out << YAML::EndMap;
+
+  out << YAML::EndMap;
+  FORESIGHT_DEMAND(out.good());
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace foresight::sim

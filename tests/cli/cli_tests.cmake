@@ -1,0 +1,113 @@
+# End-to-end tests of the foresight executable (included from tests/CMakeLists.txt).
+#
+# This file has two roles. Included by CMake, it registers the tests; each test runs this same
+# file as a script (cmake -P) that runs one command and checks its exit code and that its
+# output (stdout and stderr together) matches every one of a list of regular expressions
+# (PASS_REGULAR_EXPRESSION alone passes on any one of them, and ignores the exit code).
+#
+# Patterns must not contain square brackets: CMake lists do not split inside them.
+# Script variables: CMD (the command, arguments separated by "@@"), RC (the expected exit code),
+# EXPECT (regular expressions separated by "@@"), and optionally ROOT: a scratch data root made
+# fresh with an empty folder per subject, and GOOD_FILE / BAD_FILE copied into it as
+# dataset/S1/eating_1.txt and dataset/S1/walking_1.txt.
+
+if(CMAKE_SCRIPT_MODE_FILE)
+  if(DEFINED ROOT)
+    file(REMOVE_RECURSE "${ROOT}")
+    foreach(subject S1 S5 S6 S7 S8 S9 S11)
+      file(MAKE_DIRECTORY "${ROOT}/dataset/${subject}")
+    endforeach()
+    if(DEFINED GOOD_FILE)
+      file(COPY_FILE "${GOOD_FILE}" "${ROOT}/dataset/S1/eating_1.txt")
+    endif()
+    if(DEFINED BAD_FILE)
+      file(COPY_FILE "${BAD_FILE}" "${ROOT}/dataset/S1/walking_1.txt")
+    endif()
+  endif()
+  string(REPLACE "@@" ";" command "${CMD}")
+  execute_process(COMMAND ${command} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  set(all "${out}${err}")
+  if(NOT rc STREQUAL "${RC}")
+    message(FATAL_ERROR "exit code ${rc}, expected ${RC}\n--- output:\n${all}")
+  endif()
+  string(REPLACE "@@" ";" patterns "${EXPECT}")
+  foreach(pattern IN LISTS patterns)
+    if(NOT all MATCHES "${pattern}")
+      message(FATAL_ERROR "output does not match '${pattern}'\n--- output:\n${all}")
+    endif()
+  endforeach()
+  return()
+endif()
+
+set(_foresight "${CMAKE_BINARY_DIR}/foresight")
+set(_scratch "${CMAKE_BINARY_DIR}/test_scratch/cli")
+set(_testdata "${CMAKE_SOURCE_DIR}/tests/testdata")
+
+# foresight_cli_test(<name> RC <code> CMD <args...> EXPECT <regex...> [ROOT <dir>]
+#                    [GOOD_FILE <f>] [BAD_FILE <f>] [ENVIRONMENT <k=v...>])
+function(foresight_cli_test name)
+  cmake_parse_arguments(T "" "RC;ROOT;GOOD_FILE;BAD_FILE" "CMD;EXPECT;ENVIRONMENT" ${ARGN})
+  list(JOIN T_CMD "@@" cmd)
+  list(JOIN T_EXPECT "@@" expect)
+  set(defines -DCMD=${_foresight}@@${cmd} -DRC=${T_RC} -DEXPECT=${expect})
+  foreach(var ROOT GOOD_FILE BAD_FILE)
+    if(DEFINED T_${var})
+      list(APPEND defines -D${var}=${T_${var}})
+    endif()
+  endforeach()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} ${defines} -P ${CMAKE_CURRENT_LIST_FILE})
+  if(T_ENVIRONMENT)
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT "${T_ENVIRONMENT}")
+  endif()
+  set_tests_properties(${name} PROPERTIES LABELS cli)
+endfunction()
+
+foresight_cli_test(cli_help RC 0 CMD --help EXPECT "info" "Usage:")
+foresight_cli_test(cli_info_help RC 0 CMD info --help
+                   EXPECT "--data" "--json" "frame counts per subject")
+foresight_cli_test(cli_no_subcommand RC 106 CMD EXPECT "subcommand")
+
+# The real archive: the headline numbers of evaluation.md 1, 5 and 6 on this copy.
+foresight_cli_test(cli_info_json_counts RC 0 CMD info --json
+  EXPECT
+    "\"num_files_present\": 184"
+    "\"num_files_missing\": 26"
+    "\"excluded\": .\n *\"S11/directions_2\""
+    "\"p1\": {.*\"6d\": 96"
+    "\"p1\": {.*\"expmap\": 48"
+    "\"p1\": {.*\"train_windows\": 142763"
+    "\"p1\": {.*\"test_windows\": 2137"
+    "\"S9\": 1137"
+    "\"S11\": 1000"
+    "\"p2\": {.*\"6d\": 96"
+    "\"p2\": {.*\"test_windows\": 2816"
+    "\"num_test_actions\": 11"
+    "\"action\": \"directions\""
+    "\"walking_1\": {\n *\"frames_50hz\": 3476,\n *\"frames_25hz\": 1738")
+
+# A tiny root (one good file): text output, missing files counted, nothing to evaluate.
+foresight_cli_test(cli_info_text_small_root RC 0 CMD info --data ${_scratch}/small
+  ROOT ${_scratch}/small GOOD_FILE ${_testdata}/good.txt
+  EXPECT "1 of 210 files present, 209 missing" "S1   eating +4 / 2" "test windows .*: 0")
+
+# Bad input: exit code 2 and a message naming the folder, or the file and line.
+foresight_cli_test(cli_info_missing_data RC 2 CMD info --data /nonexistent/h36m
+  EXPECT "error: /nonexistent/h36m: no such folder \\(data root from --data\\)")
+foresight_cli_test(cli_info_missing_h36m_dir RC 2 CMD info
+  ENVIRONMENT H36M_DIR=/nonexistent/env_h36m
+  EXPECT "error: /nonexistent/env_h36m: no such folder \\(data root from \\$H36M_DIR\\)")
+foresight_cli_test(cli_info_no_dataset_folder RC 2 CMD info --data ${_testdata}
+  EXPECT "error: .*testdata: no dataset/ folder here")
+foresight_cli_test(cli_info_bad_file RC 2 CMD info --data ${_scratch}/bad
+  ROOT ${_scratch}/bad GOOD_FILE ${_testdata}/good.txt BAD_FILE ${_testdata}/wrong_count.txt
+  EXPECT "error: .*dataset/S1/walking_1.txt:2: expected 99 values, found 98")
+foresight_cli_test(cli_info_corrupt_gzip RC 2 CMD info --data ${_scratch}/corrupt
+  ROOT ${_scratch}/corrupt BAD_FILE ${_testdata}/corrupt.txt.gz
+  EXPECT "error: .*walking_1.txt: corrupt gzip data")
+
+# foresight run on scenarios/smoke.yaml (3 s at 25 frames/s): complete, every output written, and
+# the MP4 decodes to exactly 75 frames (ffprobe counts them by decoding).
+add_test(NAME cli_run_smoke
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet && test -s \"$0/log.csv\" && test -s \"$0/scenario.yaml\" && grep -q '\"complete\": true' \"$0/summary.json\" && frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 \"$0/video.mp4\") && echo \"frames: $frames\" && test \"$frames\" = 75"
+          ${_scratch}/run_smoke ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)

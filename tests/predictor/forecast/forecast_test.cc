@@ -1,0 +1,256 @@
+// Tests predictor/src/forecast/model_file.cc and forecast.cc: model files round-trip exactly and
+// reject every kind of corruption with a clear message; forecasts have symmetric positive-definite
+// covariances; samples match the analytic moments; occupancy agrees with the sampled positions.
+#include "foresight/predictor/forecast.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <Eigen/Eigenvalues>
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include "common/test_util.h"
+#include "foresight/predictor/dataset.h"
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
+#include "foresight/predictor/model_file.h"
+
+namespace foresight {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+
+// A small but real model: the normalisation of S1 walking_1 in 6D and random GP parameters of
+// the right shapes (training is tested elsewhere; these tests pin the plumbing).
+PredictorModel MakeModel(std::uint64_t seed = 7) {
+  const std::vector<std::string> subjects = {"S1"};
+  MotionSet set;
+  set.motions.push_back(
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S1", "walking", 1})));
+  PredictorModel model;
+  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
+  model.window = WindowOptions{12, 50, 1};
+  GpConfig config;
+  config.num_inducing = 8;
+  model.params = GpParameters(config, model.norm.num_groups());
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int g = 0; g < model.params.num_groups(); ++g) {
+    GpBlockView v = model.params.view(g);
+    for (int s = 0; s < config.num_inducing_sets(); ++s) {
+      v.Z(s) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
+                                            [&] { return normal(rng); });
+    }
+    v.W() = Eigen::MatrixXd::NullaryExpr(config.num_latents, config.output_size,
+                                         [&] { return 0.5 * normal(rng); });
+    v.m() = Eigen::MatrixXd::NullaryExpr(config.num_inducing, config.num_latents,
+                                         [&] { return normal(rng); });
+    v.rho_t().setConstant(-3.0);
+    v.rho_0() = -4.0;
+    for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
+  }
+  model.provenance.training_subjects = subjects;
+  model.provenance.training_files = {"S1/walking_1"};
+  model.provenance.command = "test";
+  return model;
+}
+
+Eigen::MatrixXd PastValues(int start) {
+  const Motion m =
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S9", "walking", 1}));
+  return m.values.middleCols(start, 12);
+}
+
+TEST(ModelFileTest, RoundTripIsBitIdentical) {
+  const PredictorModel model = MakeModel();
+  const auto path = testing::ScratchDir() / "model.fsgp";
+  SavePredictorModel(model, path);
+  const PredictorModel loaded = LoadPredictorModel(path);
+  ASSERT_EQ(loaded.params.data().size(), model.params.data().size());
+  EXPECT_EQ(std::memcmp(loaded.params.data().data(), model.params.data().data(),
+                        sizeof(double) * model.params.data().size()),
+            0);
+  EXPECT_EQ(loaded.norm.active, model.norm.active);
+  EXPECT_EQ(loaded.norm.mean, model.norm.mean);
+  EXPECT_EQ(loaded.norm.std, model.norm.std);
+  EXPECT_EQ(loaded.norm.feature_mean, model.norm.feature_mean);
+  EXPECT_EQ(loaded.provenance.training_files, model.provenance.training_files);
+  EXPECT_EQ(loaded.params.config().num_inducing, 8);
+
+  const Eigen::MatrixXd past = PastValues(100);
+  const Forecast a = MotionPredictor(model).CalcForecast(past);
+  const Forecast b = MotionPredictor(loaded).CalcForecast(past);
+  EXPECT_EQ(a.mean, b.mean);
+  EXPECT_EQ(a.psi, b.psi);
+  EXPECT_EQ(a.noise_var, b.noise_var);
+}
+
+class ModelFileCorruptionTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::ScratchDir();
+    path_ = dir_ / "model.fsgp";
+    SavePredictorModel(MakeModel(), path_);
+    bytes_ = ReadFile(path_);
+  }
+  // Writes bytes (optionally re-sealed with a fresh checksum) and returns the path.
+  std::filesystem::path Write(std::string bytes, bool reseal) {
+    if (reseal) {
+      bytes.resize(bytes.size() - 4);
+      const auto crc = static_cast<std::uint32_t>(
+          crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(bytes.data()), bytes.size()));
+      bytes.append(reinterpret_cast<const char*>(&crc), 4);
+    }
+    const auto p = dir_ / "bad.fsgp";
+    WriteFileAtomically(p, bytes);
+    return p;
+  }
+  std::filesystem::path dir_, path_;
+  std::string bytes_;
+};
+
+TEST_F(ModelFileCorruptionTest, Truncated) {
+  const auto p = Write(bytes_.substr(0, bytes_.size() / 2), false);
+  EXPECT_THAT([&] { LoadPredictorModel(p); },
+              ThrowsMessage<InputError>(HasSubstr("bad.fsgp: truncated")));
+}
+
+TEST_F(ModelFileCorruptionTest, NotAModelFile) {
+  const auto p = Write("hello world, not a model", false);
+  EXPECT_THAT([&] { LoadPredictorModel(p); },
+              ThrowsMessage<InputError>(HasSubstr("not a foresight model file")));
+}
+
+TEST_F(ModelFileCorruptionTest, WrongVersion) {
+  std::string b = bytes_;
+  b[8] = 99;  // the u32 version follows the 8 magic bytes
+  const auto p = Write(b, true);
+  EXPECT_THAT([&] { LoadPredictorModel(p); },
+              ThrowsMessage<InputError>(HasSubstr("unsupported format version 99")));
+}
+
+TEST_F(ModelFileCorruptionTest, WrongChecksum) {
+  std::string b = bytes_;
+  b[b.size() - 100] ^= 0x01;  // one bit of one parameter
+  const auto p = Write(b, false);
+  EXPECT_THAT([&] { LoadPredictorModel(p); },
+              ThrowsMessage<InputError>(HasSubstr("checksum mismatch")));
+}
+
+TEST_F(ModelFileCorruptionTest, WrongSizes) {
+  // Claim one more inducing point than the parameters hold, with a valid checksum.
+  std::string b = bytes_;
+  const std::string from = "\"num_inducing\": 8", to = "\"num_inducing\": 9";
+  const auto pos = b.find(from);
+  ASSERT_NE(pos, std::string::npos);
+  b.replace(pos, from.size(), to);
+  const auto p = Write(b, true);
+  EXPECT_THAT([&] { LoadPredictorModel(p); }, ThrowsMessage<InputError>(HasSubstr("wrong sizes")));
+}
+
+TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
+  const MotionPredictor predictor(MakeModel());
+  const Forecast f = predictor.CalcForecast(PastValues(200));
+  ASSERT_EQ(f.num_groups, 96);
+  ASSERT_EQ(f.mean.rows(), 50);
+  for (int g = 0; g < f.num_groups; g += 7) {
+    const Eigen::MatrixXd cov = f.CalcCovariance(g);
+    EXPECT_TRUE(testing::CompareMatrices(cov, cov.transpose(), 0.0));
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov);
+    EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0) << "group " << g;
+  }
+}
+
+TEST(ForecastTest, SampleMomentsMatchTheForecast) {
+  const MotionPredictor predictor(MakeModel());
+  const Forecast f = predictor.CalcForecast(PastValues(300));
+  const int N = 10000;
+  for (const int g : {5, 60}) {
+    for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
+      std::mt19937_64 rng(3);
+      Eigen::MatrixXd Y(f.num_steps, N);
+      for (int n = 0; n < N; ++n) MotionPredictor::SampleGroup(f, g, mode, &rng, Y.col(n));
+      const Eigen::VectorXd mean = Y.rowwise().mean();
+      const Eigen::MatrixXd centred = Y.colwise() - mean;
+      const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);
+      Eigen::MatrixXd expected = f.CalcCovariance(g);
+      if (mode == SamplingMode::kIndependent) {
+        expected = Eigen::MatrixXd(expected.diagonal().asDiagonal());
+      }
+      const double scale = expected.diagonal().maxCoeff();
+      // Monte Carlo: the sd of a covariance entry is about scale * sqrt(2 / N) = 0.014 scale.
+      EXPECT_TRUE(testing::CompareMatrices(cov, expected, 0.08 * scale))
+          << "group " << g << ", " << SamplingModeToString(mode);
+      EXPECT_TRUE(testing::CompareMatrices(mean, f.mean.col(g), 0.08 * std::sqrt(scale)));
+    }
+  }
+}
+
+TEST(ForecastTest, SampleFeaturesRefillPrunedFeaturesAndFollowTheSeed) {
+  const MotionPredictor predictor(MakeModel());
+  const Forecast f = predictor.CalcForecast(PastValues(300));
+  const auto a = predictor.SampleFeatures(f, {3, SamplingMode::kCoherent, 5});
+  const auto b = predictor.SampleFeatures(f, {3, SamplingMode::kCoherent, 5});
+  const auto c = predictor.SampleFeatures(f, {3, SamplingMode::kCoherent, 6});
+  ASSERT_EQ(a.size(), 3u);
+  EXPECT_EQ(a[2], b[2]);
+  EXPECT_NE(a[2], c[2]);
+  const FeatureNormalization& norm = predictor.model().norm;
+  std::vector<bool> is_active(norm.num_features(), false);
+  for (int i : norm.active) is_active[i] = true;
+  for (int i = 0; i < norm.num_features(); ++i) {
+    if (!is_active[i]) {
+      EXPECT_TRUE((a[0].row(i).array() == norm.feature_mean(i)).all()) << "feature " << i;
+    }
+  }
+}
+
+TEST(ForecastTest, SamplesKeepBoneLengthsAndPrunedConstants) {
+  const MotionPredictor predictor(MakeModel());
+  const Forecast f = predictor.CalcForecast(PastValues(120));
+  const PositionTrajectories traj = predictor.SamplePositions(f, {5, SamplingMode::kCoherent, 1});
+  const Skeleton& sk = H36mSkeleton();
+  for (const auto& sample : traj.p_HJ) {
+    for (const auto& p : sample) {
+      for (int j = 1; j < kNumJoints; ++j) {
+        EXPECT_NEAR((p.col(j) - p.col(sk.parent[j])).norm(), sk.p_PJ.col(j).norm(), 1e-9);
+      }
+    }
+  }
+}
+
+TEST(ForecastTest, OccupancyAgreesWithSampledPositions) {
+  const MotionPredictor predictor(MakeModel());
+  const Eigen::MatrixXd past = PastValues(400);
+  const Forecast f = predictor.CalcForecast(past);
+  const SamplingOptions options{64, SamplingMode::kCoherent, 11};
+  const Occupancy occ = predictor.CalcOccupancy(f, past.col(11), options);
+  const PositionTrajectories traj = predictor.SamplePositions(f, options);
+  ASSERT_EQ(occ.num_steps(), 50);
+  EXPECT_TRUE(testing::CompareMatrices(
+      occ.mean_p_HJ[0], CalcJointPositionsFromArchiveFrame(H36mSkeleton(), past.col(11)), 0.0));
+  for (int t : {0, 24, 49}) {
+    Eigen::Matrix3Xd mean = Eigen::Matrix3Xd::Zero(3, kNumJoints);
+    for (const auto& s : traj.p_HJ) mean += s[t];
+    mean /= traj.num_samples();
+    EXPECT_TRUE(testing::CompareMatrices(occ.mean_p_HJ[t + 1], mean, 1e-12));
+    const int j = 19;  // left hand
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& s : traj.p_HJ) {
+      const Eigen::Vector3d d = s[t].col(j) - mean.col(j);
+      cov += d * d.transpose();
+    }
+    cov /= traj.num_samples();
+    EXPECT_TRUE(testing::CompareMatrices(occ.cov_p_HJ[t + 1][j], cov, 1e-12));
+    EXPECT_NEAR(occ.CalcRadius95(t + 1, j), 2.80 * cov.diagonal().cwiseSqrt().maxCoeff(), 1e-9);
+  }
+  // The hips sit at fixed points with the root rotation identity: zero spread.
+  EXPECT_NEAR(occ.sigma_p_HJ[50].col(1).maxCoeff(), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace foresight

@@ -1,0 +1,330 @@
+// Tests src/sim/scenario.cc: every shipped scenario loads; each validation error names the file,
+// the 1-based line:column and the key; defaults; the resolved write-back round trips.
+#include "foresight/sim/scenario.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "common/test_util.h"
+#include "foresight/predictor/error.h"
+
+namespace foresight::sim {
+namespace {
+
+using ::foresight::testing::DataRoot;
+using ::foresight::testing::ScratchDir;
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+// A valid minimal scenario; line numbers below refer to it.
+constexpr const char* kMinimal = R"(data:
+  subject: S9
+  action: walking
+  duration: 3.0
+person:
+  position: [1.0, 0.0, 0.0]
+robot:
+  waypoints:
+    - [0.45, 0.25, 0.85]
+    - [0.45, -0.25, 0.85]
+)";
+
+std::filesystem::path Write(const std::string& text, const std::string& name = "case.yaml") {
+  const auto path = ScratchDir() / name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+// The message of the InputError that reading `text` throws ("" if it does not throw).
+std::string ErrorOf(const std::string& text, const std::filesystem::path& data_root = {}) {
+  const auto path = Write(text);
+  try {
+    ReadScenario(path, data_root);
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    // Every message starts with the file's path.
+    EXPECT_THAT(message, StartsWith(path.string() + ":"));
+    return message.substr(path.string().size() + 1);
+  }
+  return "";
+}
+
+TEST(ScenarioTest, EveryShippedScenarioLoadsWithItsData) {
+  const std::filesystem::path dir = FORESIGHT_SCENARIOS_DIR;
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    const Scenario s = ReadScenario(entry.path(), DataRoot());
+    EXPECT_EQ(s.name, entry.path().stem().string());
+    EXPECT_TRUE(s.data.sequence.subject == "S9" || s.data.sequence.subject == "S11")
+        << "scenarios use the test subjects";
+    EXPECT_GE(s.robot.waypoints.size(), 2u);
+    ++count;
+  }
+  EXPECT_GE(count, 4);
+  const Scenario smoke = ReadScenario(dir / "smoke.yaml", DataRoot());
+  EXPECT_EQ(smoke.data.duration, 3.0);
+  EXPECT_EQ(smoke.recording.width, 320);
+  EXPECT_EQ(smoke.recording.height, 240);
+  EXPECT_TRUE(smoke.recording.video);
+  const Scenario walking = ReadScenario(dir / "walking_approach.yaml", DataRoot());
+  EXPECT_TRUE(walking.person.apply_root_motion);
+  EXPECT_EQ(walking.data.sequence.action, "walking");
+}
+
+TEST(ScenarioTest, MinimalScenarioGetsDefaults) {
+  const Scenario s = ParseScenario(kMinimal, "dir/minimal.yaml");
+  EXPECT_EQ(s.name, "minimal");
+  EXPECT_EQ(s.seed, 1u);
+  EXPECT_EQ(s.physics_timestep, 0.002);
+  EXPECT_EQ(s.control_period, 0.01);
+  EXPECT_EQ(s.data.sequence.subject, "S9");
+  EXPECT_EQ(s.data.sequence.subaction, 1);
+  EXPECT_EQ(s.data.start_frame, 0);
+  EXPECT_EQ(s.person.yaw, 0.0);
+  EXPECT_FALSE(s.person.apply_root_motion);
+  EXPECT_EQ(s.robot.base_position, Eigen::Vector3d(0, 0, 0.75));
+  ASSERT_EQ(s.robot.waypoints.size(), 2u);
+  EXPECT_EQ(s.robot.waypoints[1], Eigen::Vector3d(0.45, -0.25, 0.85));
+  EXPECT_EQ(s.robot.profile, SegmentProfile::kQuintic);
+  EXPECT_EQ(s.controller.mode, ControllerMode::kReactive);
+  EXPECT_EQ(s.controller.ssm.reaction_time, 0.15);
+  EXPECT_EQ(s.recording.camera, "overview");
+  EXPECT_EQ(s.recording.width, 640);
+}
+
+TEST(ScenarioTest, ConvertsYawDegreesAndReadsControllerKeys) {
+  const Scenario s = ParseScenario(std::string(kMinimal) + R"(controller:
+  mode: none
+  human_speed_rule: fixed
+  human_speed: 1.2
+  reaction_time: 0.1
+  scaling_law: exact
+)",
+                                   "x.yaml");
+  EXPECT_EQ(s.controller.mode, ControllerMode::kNone);
+  EXPECT_EQ(s.controller.ssm.human_speed_rule, HumanSpeedRule::kFixed);
+  EXPECT_EQ(s.controller.ssm.human_speed, 1.2);
+  EXPECT_EQ(s.controller.ssm.reaction_time, 0.1);
+  EXPECT_EQ(s.controller.ssm.scaling_law, ScalingLaw::kExact);
+  const std::string with_yaw = R"(data: {subject: S9, action: walking, duration: 3}
+person: {position: [1, 0, 0], yaw_deg: -90}
+robot: {waypoints: [[0.45, 0.25, 0.85], [0.45, -0.25, 0.85]]}
+)";
+  EXPECT_NEAR(ParseScenario(with_yaw, "y.yaml").person.yaw, -std::numbers::pi / 2, 1e-15);
+}
+
+TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
+            "12:3: unknown key 'reaction_tme' in controller (known keys: mode, human_speed_rule, "
+            "scaling_law, human_speed, reaction_time, braking_deceleration, max_stop_time, "
+            "intrusion_distance, human_uncertainty, robot_uncertainty, contact_speed_max, "
+            "alpha_increase_rate, resume_delay, resume_margin, resume_alpha)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sede: 3\n"),
+            "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
+            "control_period, data, person, robot, controller, recording)");
+  const std::string person_typo = R"(data:
+  subject: S9
+  action: walking
+  duration: 3.0
+person:
+  position: [1.0, 0.0, 0.0]
+  yaw: 90
+)";
+  EXPECT_THAT(ErrorOf(person_typo),
+              StartsWith("7:3: unknown key 'yaw' in person (known keys: position, yaw_deg, "));
+}
+
+TEST(ScenarioTest, DuplicateKeyIsAnError) {
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "  waypoints: []\n"),
+            "11:3: duplicate key 'robot.waypoints'");
+}
+
+TEST(ScenarioTest, WrongTypeNamesTheKey) {
+  const std::string text = R"(data:
+  subject: S9
+  action: walking
+  duration: three
+)";
+  EXPECT_EQ(ErrorOf(text), "4:13: 'data.duration' must be a number, got 'three'");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "seed: 1.5\n"),
+            "11:7: 'seed' must be an integer, got '1.5'");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "recording:\n  video: maybe\n"),
+            "12:10: 'recording.video' must be true or false, got 'maybe'");
+  const std::string bad_vector = R"(data:
+  subject: S9
+  action: walking
+  duration: 3.0
+person:
+  position: [1.0, 0.0]
+)";
+  EXPECT_EQ(ErrorOf(bad_vector), "6:13: 'person.position' must be a list of 3 numbers [x, y, z]");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
+            "11:13: 'controller' must be a mapping of keys (known keys: mode, human_speed_rule, "
+            "scaling_law, human_speed, reaction_time, braking_deceleration, max_stop_time, "
+            "intrusion_distance, human_uncertainty, robot_uncertainty, contact_speed_max, "
+            "alpha_increase_rate, resume_delay, resume_margin, resume_alpha)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  mode: predictive\n"),
+            "12:9: 'controller.mode' = 'predictive'; must be one of none, reactive");
+}
+
+TEST(ScenarioTest, MissingRequiredFieldNamesTheKeyPath) {
+  const std::string no_action = R"(data:
+  subject: S9
+  duration: 3.0
+person:
+  position: [1.0, 0.0, 0.0]
+)";
+  // The position of the section the key is missing from.
+  EXPECT_EQ(ErrorOf(no_action), "2:3: missing required key 'data.action'");
+  const std::string no_robot = R"(data:
+  subject: S9
+  action: walking
+  duration: 3.0
+person:
+  position: [1.0, 0.0, 0.0]
+)";
+  EXPECT_EQ(ErrorOf(no_robot), "1:1: missing required key 'robot'");
+  const std::string empty_value = R"(data:
+  subject: S9
+  action:
+  duration: 3.0
+)";
+  EXPECT_EQ(ErrorOf(empty_value), "3:3: 'data.action' has no value");
+}
+
+TEST(ScenarioTest, OutOfRangeValuesNameKeyAndRange) {
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "  joint_speed_fraction: 1.5\n"),
+            "11:25: 'robot.joint_speed_fraction' = 1.5 is out of range; must be in (0, 1]");
+  // SsmOptions::IsValid's complaint, pointed at the key.
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  reaction_time: -0.1\n"),
+            "12:18: 'controller.reaction_time' = -0.1 is out of range; must be >= 0");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "recording:\n  width: 321\n"),
+            "12:10: 'recording.width' = 321 is out of range; must be even and in [16, 4096] px");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "recording:\n  camera: ceiling\n"),
+            "12:11: 'recording.camera' = 'ceiling'; must be one of overview, side, top");
+  const std::string subaction = R"(data:
+  subject: S9
+  action: walking
+  subaction: 3
+  duration: 3.0
+)";
+  EXPECT_EQ(ErrorOf(subaction), "4:14: 'data.subaction' = 3 is out of range; must be 1 or 2");
+  const std::string subject = R"(data:
+  subject: S4
+  action: walking
+  duration: 3.0
+)";
+  EXPECT_EQ(ErrorOf(subject),
+            "2:12: 'data.subject' = 'S4'; must be one of S1, S5, S6, S7, S8, S9, S11");
+  const std::string far_waypoint = R"(data:
+  subject: S9
+  action: walking
+  duration: 3.0
+person:
+  position: [1.0, 0.0, 0.0]
+robot:
+  waypoints:
+    - [0.45, 0.25, 0.85]
+    - [1.2, 0.0, 0.85]
+)";
+  EXPECT_THAT(ErrorOf(far_waypoint),
+              StartsWith("10:7: 'robot.waypoints[1]' is out of range: 1.22"));
+  EXPECT_THAT(ErrorOf(far_waypoint), HasSubstr("beyond the Panda's reach of 0.855 m"));
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "control_period: 0.005\nphysics_timestep: 0.002\n"),
+            "11:17: 'control_period' = 0.005 is out of range; must be a whole multiple of "
+            "physics_timestep = 0.002");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "physics_timestep: .nan\n"),
+            "11:19: 'physics_timestep' must be a finite number, got '.nan'");
+}
+
+TEST(ScenarioTest, MissingRecordingIsAnErrorBeforeAnyRun) {
+  // A data root whose dataset/ has no S9 files.
+  const auto root = ScratchDir() / "empty_root";
+  std::filesystem::create_directories(root / "dataset" / "S9");
+  const std::string message = ErrorOf(kMinimal, root);
+  EXPECT_EQ(message,
+            "2:12: recording S9/walking_1 (data.subject, data.action, data.subaction) "
+            "not found under " +
+                (root / "dataset").string());
+}
+
+TEST(ScenarioTest, DurationLongerThanTheRecordingIsOutOfRange) {
+  const std::string text = R"(data:
+  subject: S9
+  action: walking
+  duration: 3000.0
+person:
+  position: [1.0, 0.0, 0.0]
+robot:
+  waypoints: [[0.45, 0.25, 0.85], [0.45, -0.25, 0.85]]
+)";
+  const std::string message = ErrorOf(text, DataRoot());
+  EXPECT_THAT(message, StartsWith("4:13: 'data.duration' = 3000 s from 'data.start_frame' = 0 is "
+                                  "out of range: S9/walking_1 has "));
+  EXPECT_THAT(message, HasSubstr("needs frame 150000"));
+}
+
+TEST(ScenarioTest, SyntaxErrorsAndEmptyFilesArePlaced) {
+  EXPECT_THAT(ErrorOf("data:\n  subject: [S9\n"), StartsWith("3:1: YAML syntax error: "));
+  EXPECT_EQ(ErrorOf(""),
+            "1:1: the scenario is empty (known keys: name, seed, physics_timestep, "
+            "control_period, data, person, robot, controller, recording)");
+  EXPECT_THAT(ErrorOf("- 1\n- 2\n"), StartsWith("1:1: the scenario must be a mapping of keys"));
+}
+
+TEST(ScenarioTest, UnreadableFileIsAnInputError) {
+  EXPECT_THROW(ReadScenario(ScratchDir() / "missing.yaml"), InputError);
+}
+
+TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
+  const std::filesystem::path dir = FORESIGHT_SCENARIOS_DIR;
+  for (const char* name :
+       {"smoke.yaml", "walking_approach.yaml", "shared_table.yaml", "reach_across.yaml"}) {
+    SCOPED_TRACE(name);
+    const Scenario a = ReadScenario(dir / name);
+    const std::string text = WriteScenarioYaml(a);
+    const Scenario b = ParseScenario(text, "resolved.yaml");
+    EXPECT_EQ(WriteScenarioYaml(b), text);  // a fixed point
+    EXPECT_EQ(b.name, a.name);
+    EXPECT_EQ(b.seed, a.seed);
+    EXPECT_EQ(b.physics_timestep, a.physics_timestep);
+    EXPECT_EQ(b.control_period, a.control_period);
+    EXPECT_EQ(b.data.sequence, a.data.sequence);
+    EXPECT_EQ(b.data.start_frame, a.data.start_frame);
+    EXPECT_EQ(b.data.duration, a.data.duration);
+    EXPECT_EQ(b.person.position, a.person.position);
+    EXPECT_NEAR(b.person.yaw, a.person.yaw, 1e-15);
+    EXPECT_EQ(b.person.apply_root_motion, a.person.apply_root_motion);
+    EXPECT_EQ(b.robot.base_position, a.robot.base_position);
+    EXPECT_EQ(b.robot.waypoints, a.robot.waypoints);
+    EXPECT_EQ(b.robot.joint_speed_fraction, a.robot.joint_speed_fraction);
+    EXPECT_EQ(b.robot.profile, a.robot.profile);
+    EXPECT_EQ(b.robot.dwell_time, a.robot.dwell_time);
+    EXPECT_EQ(b.controller.mode, a.controller.mode);
+    EXPECT_EQ(b.controller.ssm.human_speed_rule, a.controller.ssm.human_speed_rule);
+    EXPECT_EQ(b.controller.ssm.scaling_law, a.controller.ssm.scaling_law);
+    EXPECT_EQ(b.controller.ssm.reaction_time, a.controller.ssm.reaction_time);
+    EXPECT_EQ(b.controller.ssm.resume_alpha, a.controller.ssm.resume_alpha);
+    EXPECT_EQ(b.recording.video, a.recording.video);
+    EXPECT_EQ(b.recording.camera, a.recording.camera);
+    EXPECT_EQ(b.recording.width, a.recording.width);
+    EXPECT_EQ(b.recording.height, a.recording.height);
+    EXPECT_EQ(b.recording.fps, a.recording.fps);
+    EXPECT_EQ(b.recording.overlay, a.recording.overlay);
+  }
+  // Values are written exactly and readably.
+  const std::string text = WriteScenarioYaml(ParseScenario(kMinimal, "m.yaml"));
+  EXPECT_THAT(text, HasSubstr("physics_timestep: 0.002\n"));
+  EXPECT_THAT(text, HasSubstr("- [0.45, -0.25, 0.85]"));
+  EXPECT_THAT(text, HasSubstr("reaction_time: 0.15\n"));
+}
+
+}  // namespace
+}  // namespace foresight::sim
