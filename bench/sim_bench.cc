@@ -19,7 +19,8 @@
 namespace foresight::sim {
 namespace {
 
-const std::filesystem::path kDataRoot = std::filesystem::path(FORESIGHT_BENCH_SHARED_DIR) / "data/h3.6m";
+const std::filesystem::path kDataRoot =
+    std::filesystem::path(FORESIGHT_BENCH_SHARED_DIR) / "data/h3.6m";
 
 const Motion& S9Walking() {
   static const Motion motion = ReadMotion(kDataRoot, SequenceId{"S9", "walking", 1});
@@ -48,7 +49,8 @@ void BM_PhysicsReplaySeparation(benchmark::State& state) {
     for (size_t i = 0; i < robot.size(); ++i) {
       const int g = scene.index().robot_geom[i];
       const Eigen::Vector3d c(d->geom_xpos + 3 * g);
-      const Eigen::Vector3d z(d->geom_xmat[9 * g + 2], d->geom_xmat[9 * g + 5], d->geom_xmat[9 * g + 8]);
+      const Eigen::Vector3d z(d->geom_xmat[9 * g + 2], d->geom_xmat[9 * g + 5],
+                              d->geom_xmat[9 * g + 8]);
       robot[i] = Capsule{c - m->geom_size[3 * g + 1] * z, c + m->geom_size[3 * g + 1] * z,
                          m->geom_size[3 * g]};
     }

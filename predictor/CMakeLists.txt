@@ -4,6 +4,7 @@
 #   metrics : the evaluation metrics (KDE NLL, CRPS, coverage, MAE, ADE/FDE/APD)
 #   gp      : the batched sparse-variational LMC GP and its training
 #   forecast: model files, forecasts, samples and occupancy (positions) from a trained model
+#   eval    : the evaluation protocols P1 and P2 with baselines (forecast + metrics)
 
 # foresight_component(<name> <public deps...>): a static library from src/<name>/*.cc.
 function(foresight_component name)
@@ -29,8 +30,9 @@ foresight_component(gp foresight_motion OpenMP::OpenMP_CXX)
 target_link_libraries(foresight_gp PRIVATE ZLIB::ZLIB)
 foresight_component(forecast foresight_gp foresight_motion)
 target_link_libraries(foresight_forecast PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+foresight_component(eval foresight_forecast foresight_metrics OpenMP::OpenMP_CXX)
 
 add_library(foresight_predictor INTERFACE)
-target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_forecast
+target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_forecast foresight_eval
                                                         foresight_metrics)
 add_library(foresight::predictor ALIAS foresight_predictor)

@@ -28,6 +28,7 @@ foresight_add_tests(predictor/motion foresight::motion)
 foresight_add_tests(predictor/metrics foresight::metrics)
 foresight_add_tests(predictor/gp foresight::gp)
 foresight_add_tests(predictor/forecast foresight::forecast)
+foresight_add_tests(predictor/eval foresight::eval)
 foresight_add_tests(sim foresight::sim)
 foresight_add_tests(cli foresight::sim)
 

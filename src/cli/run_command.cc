@@ -53,10 +53,11 @@ void RunRunCommand(const RunCommandOptions& options) {
   std::printf("run %s: %s, %.2f s simulated in %.2f s (%.1fx real time)\n", scenario.name.c_str(),
               summary.complete ? "complete" : "INCOMPLETE", summary.t_end, summary.run_wall_time,
               summary.rtf);
-  std::printf("  d_min = %.3f m at t = %.2f s, violations %d (%.2f s), protective stops %d, "
-              "contacts %d, task cycles %d, MuJoCo warnings %d\n",
-              summary.d_min, summary.t_dmin, summary.n_violation, summary.t_violation,
-              summary.n_pstop, summary.n_contact, summary.task_cycles, summary.mujoco_warnings);
+  std::printf(
+      "  d_min = %.3f m at t = %.2f s, violations %d (%.2f s), protective stops %d, "
+      "contacts %d, task cycles %d, MuJoCo warnings %d\n",
+      summary.d_min, summary.t_dmin, summary.n_violation, summary.t_violation, summary.n_pstop,
+      summary.n_contact, summary.task_cycles, summary.mujoco_warnings);
   std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s\n", options.out.c_str(),
               summary.video_written ? ", video.mp4" : "");
   if (!summary.complete && g_stop_requested) std::exit(130);

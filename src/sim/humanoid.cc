@@ -54,7 +54,8 @@ std::string MakeHumanoidMjcf(const Skeleton& skeleton, const HumanoidMjcfOptions
   // Rest pose (all R_PJ = I) in H, then placed upright at options.p_WH: the same archive-to-world
   // rotation as replay.h (archive +y up -> world +z, archive +z forward -> world +x).
   Eigen::Matrix3Xd p_HJ = Eigen::Matrix3Xd::Zero(3, kNumJoints);
-  for (int j = 1; j < kNumJoints; ++j) p_HJ.col(j) = p_HJ.col(skeleton.parent[j]) + skeleton.p_PJ.col(j);
+  for (int j = 1; j < kNumJoints; ++j)
+    p_HJ.col(j) = p_HJ.col(skeleton.parent[j]) + skeleton.p_PJ.col(j);
   Eigen::Matrix3d R_WH;
   R_WH << 0, 0, 1, 1, 0, 0, 0, 1, 0;
   const Eigen::Vector3d& p_WH = options.p_WH;

@@ -1,9 +1,8 @@
 // Damped-least-squares IK (ik.h).
 #include "foresight/sim/ik.h"
 
-#include <cmath>
-
 #include <Eigen/Dense>
+#include <cmath>
 
 #include "foresight/predictor/error.h"
 #include "foresight/sim/mujoco_eigen.h"
@@ -47,7 +46,8 @@ IkResult SolveTcpPositionIk(const Scene& scene, mjData* scratch, const Eigen::Ve
   for (int it = 0; it < options.max_iterations; ++it) {
     evaluate(q, &e_pos, &z_T);
     result.iterations = it;
-    const bool axis_ok = !options.tool_axis_down || std::acos(std::clamp(z_T.dot(z_goal), -1.0, 1.0)) < 1e-3;
+    const bool axis_ok =
+        !options.tool_axis_down || std::acos(std::clamp(z_T.dot(z_goal), -1.0, 1.0)) < 1e-3;
     if (e_pos.norm() <= options.position_tolerance && axis_ok) break;
     mj_jacSite(m, scratch, jacp.data(), jacr.data(), site);
     const int rows = options.tool_axis_down ? 5 : 3;
@@ -68,8 +68,8 @@ IkResult SolveTcpPositionIk(const Scene& scene, mjData* scratch, const Eigen::Ve
       e(3) = options.axis_weight * b1.dot(omega);
       e(4) = options.axis_weight * b2.dot(omega);
     }
-    const Eigen::MatrixXd A =
-        J * J.transpose() + options.damping * options.damping * Eigen::MatrixXd::Identity(rows, rows);
+    const Eigen::MatrixXd A = J * J.transpose() + options.damping * options.damping *
+                                                      Eigen::MatrixXd::Identity(rows, rows);
     PandaVector dq = J.transpose() * A.ldlt().solve(e);
     const double step = dq.cwiseAbs().maxCoeff();
     if (step > options.max_step) dq *= options.max_step / step;

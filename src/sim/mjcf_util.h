@@ -1,11 +1,10 @@
 // Private helpers for writing MJCF text: numbers with enough digits to round-trip the geometry.
 #pragma once
 
-#include <cstdio>
-#include <string>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdio>
+#include <string>
 
 namespace foresight::sim::internal {
 

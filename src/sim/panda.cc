@@ -188,14 +188,14 @@ std::string MakePandaActuatorMjcf(const PandaMjcfOptions& options) {
   std::ostringstream out;
   for (int i = 0; i < kPandaNumJoints; ++i) {
     const std::string range = Num(-f.tau_max[i]) + " " + Num(f.tau_max[i]);
-    out << "<position name=\"panda_pos" << i + 1 << "\" joint=\"panda_joint" << i + 1
-        << "\" kp=\"" << Num(options.kp[i]) << "\" ctrlrange=\"" << Num(f.q_min[i]) << " "
-        << Num(f.q_max[i]) << "\" forcerange=\"" << range << "\"/>\n";
+    out << "<position name=\"panda_pos" << i + 1 << "\" joint=\"panda_joint" << i + 1 << "\" kp=\""
+        << Num(options.kp[i]) << "\" ctrlrange=\"" << Num(f.q_min[i]) << " " << Num(f.q_max[i])
+        << "\" forcerange=\"" << range << "\"/>\n";
   }
   for (int i = 0; i < kPandaNumJoints; ++i) {
-    out << "<velocity name=\"panda_vel" << i + 1 << "\" joint=\"panda_joint" << i + 1
-        << "\" kv=\"" << Num(options.kv[i]) << "\" ctrlrange=\"" << Num(-f.dq_max[i]) << " "
-        << Num(f.dq_max[i]) << "\"/>\n";
+    out << "<velocity name=\"panda_vel" << i + 1 << "\" joint=\"panda_joint" << i + 1 << "\" kv=\""
+        << Num(options.kv[i]) << "\" ctrlrange=\"" << Num(-f.dq_max[i]) << " " << Num(f.dq_max[i])
+        << "\"/>\n";
   }
   return out.str();
 }

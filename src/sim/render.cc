@@ -41,9 +41,9 @@ OffscreenRenderer::OffscreenRenderer(const mjModel* m, const RenderOptions& opti
   std::string error;
   FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
   FORESIGHT_THROW_UNLESS(m != nullptr);
-  FORESIGHT_THROW_UNLESS(options.width <= m->vis.global.offwidth &&
-                             options.height <= m->vis.global.offheight,
-                         "render size exceeds the model's <visual><global offwidth/offheight>");
+  FORESIGHT_THROW_UNLESS(
+      options.width <= m->vis.global.offwidth && options.height <= m->vis.global.offheight,
+      "render size exceeds the model's <visual><global offwidth/offheight>");
   const int camera = mj_name2id(m, mjOBJ_CAMERA, options.camera.c_str());
   FORESIGHT_THROW_UNLESS(camera >= 0, "the model has no camera named '" + options.camera + "'");
 
@@ -64,7 +64,7 @@ OffscreenRenderer::OffscreenRenderer(const mjModel* m, const RenderOptions& opti
   mjv_makeScene(m, &impl_->scn, options.max_geoms);
   impl_->scene_made = true;
   // Text stays readable but small enough to leave the scene visible at any size.
-  const int font_scale = options.height >= 720 ? mjFONTSCALE_200
+  const int font_scale = options.height >= 720   ? mjFONTSCALE_200
                          : options.height >= 400 ? mjFONTSCALE_100
                                                  : mjFONTSCALE_50;
   mjr_makeContext(m, &impl_->con, font_scale);
@@ -115,7 +115,8 @@ void OffscreenRenderer::Render(const mjModel* m, mjData* d, const std::vector<Ov
   // OpenGL returns the bottom row first; video wants the top row first.
   rgb->resize(row * options_.height);
   for (int y = 0; y < options_.height; ++y) {
-    std::memcpy(rgb->data() + row * y, impl_->flipped.data() + row * (options_.height - 1 - y), row);
+    std::memcpy(rgb->data() + row * y, impl_->flipped.data() + row * (options_.height - 1 - y),
+                row);
   }
 }
 

@@ -21,7 +21,9 @@ using Eigen::Vector3d;
 /// horizontal x-z plane, measured about +y from +z.
 double HeadingOf(const Matrix3d& G) { return std::atan2(G(0, 2), G(2, 2)); }
 
-Matrix3d RotY(double angle) { return Eigen::AngleAxisd(angle, Vector3d::UnitY()).toRotationMatrix(); }
+Matrix3d RotY(double angle) {
+  return Eigen::AngleAxisd(angle, Vector3d::UnitY()).toRotationMatrix();
+}
 
 }  // namespace
 
@@ -113,8 +115,8 @@ void HumanReplay::CalcPoseFrom(const std::array<Matrix3d, kNumJoints>& R_PJ, dou
   const Skeleton& skeleton = H36mSkeleton();
   CalcForwardKinematics(skeleton, R_PJ, KinematicsOptions{}, &fk_);
   // X_WA = Trans(position + hip_height z) RotZ(yaw) R_WA0; X_AH = [RotY(heading), T_A].
-  const Matrix3d R_WA =
-      Eigen::AngleAxisd(options_.yaw, Vector3d::UnitZ()).toRotationMatrix() * ArchiveToWorldRotation();
+  const Matrix3d R_WA = Eigen::AngleAxisd(options_.yaw, Vector3d::UnitZ()).toRotationMatrix() *
+                        ArchiveToWorldRotation();
   const Vector3d p_WA = options_.position + Vector3d(0, 0, hip_height_);
   pose->t = t;
   pose->X_WH.linear() = R_WA * RotY(heading);
@@ -126,8 +128,7 @@ void HumanReplay::CalcPoseFrom(const std::array<Matrix3d, kNumJoints>& R_PJ, dou
 
 void HumanReplay::CalcKeyframePose(int k, HumanPose* pose) const {
   FORESIGHT_THROW_UNLESS(k >= 0 && k < num_keyframes());
-  CalcPoseFrom(keyframe_R_PJ_[k], keyframe_heading_[k], keyframe_root_T_[k], k * kKeyframeDt,
-               pose);
+  CalcPoseFrom(keyframe_R_PJ_[k], keyframe_heading_[k], keyframe_root_T_[k], k * kKeyframeDt, pose);
 }
 
 void HumanReplay::CalcPose(double t, HumanPose* pose) const {

@@ -133,9 +133,9 @@ std::vector<Eigen::VectorXd> SolveWaypoints(const Scenario& scenario, const Scen
     if (r.position_error > 1e-3) {
       std::ostringstream problem;
       problem << "robot.waypoints[" << i << "] = [" << p.x() << ", " << p.y() << ", " << p.z()
-              << "] is not reachable by the robot at [" << scenario.robot.base_position.x()
-              << ", " << scenario.robot.base_position.y() << ", "
-              << scenario.robot.base_position.z() << "] (IK error " << r.position_error << " m)";
+              << "] is not reachable by the robot at [" << scenario.robot.base_position.x() << ", "
+              << scenario.robot.base_position.y() << ", " << scenario.robot.base_position.z()
+              << "] (IK error " << r.position_error << " m)";
       throw InputError(scenario.source, 0, problem.str());
     }
     q_waypoints.push_back(r.q);
@@ -155,7 +155,9 @@ nlohmann::json RunSummary::ToJson() const {
   j["complete"] = complete;
   if (!error.empty()) j["error"] = error;
   j["t_end"] = t_end;
-  auto finite_or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+  };
   j["d_min"] = finite_or_null(d_min);
   j["t_dmin"] = t_dmin;
   nlohmann::json by_part = nlohmann::json::object();
@@ -226,11 +228,10 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   Trajectory trajectory(Panda().q_ready, q_waypoints, trajectory_options);
   std::unique_ptr<SafetyController> controller = MakeSafetyController(scenario.controller);
 
-  const int substeps =
-      std::max(1, static_cast<int>(std::lround(scenario.control_period / scenario.physics_timestep)));
+  const int substeps = std::max(
+      1, static_cast<int>(std::lround(scenario.control_period / scenario.physics_timestep)));
   const double control_dt = substeps * scenario.physics_timestep;
-  const int num_control_steps =
-      static_cast<int>(std::lround(scenario.data.duration / control_dt));
+  const int num_control_steps = static_cast<int>(std::lround(scenario.data.duration / control_dt));
   const int num_frames = want_video ? ExpectedVideoFrames(scenario) : 0;
 
   std::filesystem::create_directories(options.out_dir);
@@ -267,8 +268,8 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
     video_options.height = scenario.recording.height;
     video_options.fps = scenario.recording.fps;
     video_options.ffmpeg = options.ffmpeg;
-    encoder = VideoEncoder::Start(options.out_dir / "video.mp4", video_options,
-                                  &summary.video_error);
+    encoder =
+        VideoEncoder::Start(options.out_dir / "video.mp4", video_options, &summary.video_error);
     if (encoder == nullptr) {
       std::fprintf(stderr, "error: video disabled: %s (the logs are still written)\n",
                    summary.video_error.c_str());
@@ -331,9 +332,10 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
         summary.d_min = ssm.min_separation;
         summary.t_dmin = t;
       }
-      for (int p = 0; p < kNumHumanParts && p < static_cast<int>(ssm.min_separation_by_human.size());
-           ++p) {
-        summary.d_min_by_part[p] = std::min(summary.d_min_by_part[p], ssm.min_separation_by_human[p]);
+      for (int p = 0;
+           p < kNumHumanParts && p < static_cast<int>(ssm.min_separation_by_human.size()); ++p) {
+        summary.d_min_by_part[p] =
+            std::min(summary.d_min_by_part[p], ssm.min_separation_by_human[p]);
       }
       if (ssm.violation) {
         summary.t_violation += control_dt;
@@ -365,9 +367,8 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
         const char* part =
             ssm.human_index >= 0 ? HumanPartToString(static_cast<HumanPart>(ssm.human_index)) : "";
         std::snprintf(row, sizeof(row), "%.3f,%.5f,%s,%s,%.5f,%.5f,%.4f,%.4f,%s,%d,%d\n", t,
-                      ssm.min_separation, link, part, ssm.protective_separation,
-                      ssm.directed_speed, out.alpha_now, alpha,
-                      ControllerStateToString(out.state), contact ? 1 : 0,
+                      ssm.min_separation, link, part, ssm.protective_separation, ssm.directed_speed,
+                      out.alpha_now, alpha, ControllerStateToString(out.state), contact ? 1 : 0,
                       trajectory.cycles_completed());
         log_csv += row;
       }
@@ -377,12 +378,12 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
           t + 1e-9 >= frames_rendered / scenario.recording.fps) {
         std::vector<OverlayLine> overlay;
         if (scenario.recording.overlay) {
-          overlay = {{"t", Fixed(t, 2) + " s"},
-                     {"d", Fixed(ssm.min_separation, 3) + " m"},
-                     {"S_p", Fixed(ssm.protective_separation, 3) + " m"},
-                     {"alpha", Fixed(alpha, 2)},
-                     {ControllerModeToString(controller->mode()),
-                      ControllerStateToString(out.state)}};
+          overlay = {
+              {"t", Fixed(t, 2) + " s"},
+              {"d", Fixed(ssm.min_separation, 3) + " m"},
+              {"S_p", Fixed(ssm.protective_separation, 3) + " m"},
+              {"alpha", Fixed(alpha, 2)},
+              {ControllerModeToString(controller->mode()), ControllerStateToString(out.state)}};
         }
         renderer->Render(m, d, overlay, &rgb);
         ++frames_rendered;
@@ -410,7 +411,8 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (options.progress && Clock::now() - last_progress > std::chrono::seconds(1)) {
         last_progress = Clock::now();
         const double wall = std::chrono::duration<double>(last_progress - wall_start).count();
-        std::fprintf(stderr, "\r[run %s] t = %.1f / %.1f s, d_min = %.3f m, cycles = %d, %.1fx real time ",
+        std::fprintf(stderr,
+                     "\r[run %s] t = %.1f / %.1f s, d_min = %.3f m, cycles = %d, %.1fx real time ",
                      scenario.name.c_str(), summary.t_end, scenario.data.duration, summary.d_min,
                      trajectory.cycles_completed(), summary.t_end / std::max(wall, 1e-9));
         std::fflush(stderr);

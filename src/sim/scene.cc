@@ -97,7 +97,8 @@ std::string MakeWorkCellMjcf(const SceneOptions& options) {
     << options.offscreen_height << "\"/>\n"
     << "  <quality shadowsize=\"" << options.shadow_size << "\" offsamples=\""
     << options.offscreen_samples << "\"/>\n"
-    << "  <headlight ambient=\"0.35 0.35 0.35\" diffuse=\"0.4 0.4 0.4\" specular=\"0.1 0.1 0.1\"/>\n"
+    << "  <headlight ambient=\"0.35 0.35 0.35\" diffuse=\"0.4 0.4 0.4\" specular=\"0.1 0.1 "
+       "0.1\"/>\n"
     << "</visual>\n"
     << "<asset>\n"
     << "  <texture name=\"grid\" type=\"2d\" builtin=\"checker\" width=\"256\" height=\"256\" "
@@ -137,7 +138,8 @@ std::string MakeWorkCellMjcf(const SceneOptions& options) {
     << CameraXml("top", Vector3d(0.8, -0.01, 5.0), Vector3d(0.8, 0, 0), 50);
   x << MakePandaBodyMjcf(options.p_WR, options.yaw_WR, options.panda);
   x << MakeHumanoidMjcf(H36mSkeleton());
-  x << "</worldbody>\n<actuator>\n" << MakePandaActuatorMjcf(options.panda) << "</actuator>\n"
+  x << "</worldbody>\n<actuator>\n"
+    << MakePandaActuatorMjcf(options.panda) << "</actuator>\n"
     << "</mujoco>\n";
   return x.str();
 }
@@ -150,15 +152,14 @@ std::vector<std::pair<std::string, std::string>> MakeModelFiles() {
   const std::string floor =
       "<light directional=\"true\" pos=\"0 0 3\" dir=\"0 0 -1\"/>\n"
       "<geom name=\"floor\" type=\"plane\" size=\"3 3 0.1\" rgba=\"0.5 0.5 0.5 1\"/>\n";
-  std::string panda = header + "<mujoco model=\"panda\">\n" +
-                      "<compiler autolimits=\"true\" angle=\"radian\"/>\n" +
-                      "<option integrator=\"implicit\"/>\n<worldbody>\n" + floor +
-                      MakePandaBodyMjcf(Vector3d::Zero(), 0.0, options.panda) +
-                      "</worldbody>\n<actuator>\n" + MakePandaActuatorMjcf(options.panda) +
-                      "</actuator>\n</mujoco>\n";
+  std::string panda =
+      header + "<mujoco model=\"panda\">\n" + "<compiler autolimits=\"true\" angle=\"radian\"/>\n" +
+      "<option integrator=\"implicit\"/>\n<worldbody>\n" + floor +
+      MakePandaBodyMjcf(Vector3d::Zero(), 0.0, options.panda) + "</worldbody>\n<actuator>\n" +
+      MakePandaActuatorMjcf(options.panda) + "</actuator>\n</mujoco>\n";
   std::string humanoid = header + "<mujoco model=\"h36m_humanoid\">\n" +
-                         "<compiler autolimits=\"true\" angle=\"radian\"/>\n<worldbody>\n" +
-                         floor + MakeHumanoidMjcf(H36mSkeleton()) + "</worldbody>\n</mujoco>\n";
+                         "<compiler autolimits=\"true\" angle=\"radian\"/>\n<worldbody>\n" + floor +
+                         MakeHumanoidMjcf(H36mSkeleton()) + "</worldbody>\n</mujoco>\n";
   return {{"workcell.xml", header + MakeWorkCellMjcf(options)},
           {"panda.xml", panda},
           {"humanoid.xml", humanoid}};

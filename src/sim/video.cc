@@ -49,11 +49,13 @@ std::unique_ptr<VideoEncoder> VideoEncoder::Start(const std::filesystem::path& p
   const std::string fps = std::to_string(options.fps);
   const std::string crf = std::to_string(options.crf);
   const std::string out = encoder->temp_path_.string();
-  std::vector<std::string> args = {options.ffmpeg, "-nostdin", "-y", "-loglevel", "error",
-                                   "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size, "-r", fps,
-                                   "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
-                                   options.preset, "-crf", crf, "-pix_fmt", "yuv420p",
-                                   "-movflags", "+faststart", "-f", "mp4", out};
+  std::vector<std::string> args = {
+      options.ffmpeg, "-nostdin", "-y",       "-loglevel", "error",
+      "-f",           "rawvideo", "-pix_fmt", "rgb24",     "-s",
+      size,           "-r",       fps,        "-i",        "pipe:0",
+      "-an",          "-c:v",     "libx264",  "-preset",   options.preset,
+      "-crf",         crf,        "-pix_fmt", "yuv420p",   "-movflags",
+      "+faststart",   "-f",       "mp4",      out};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -62,7 +64,8 @@ std::unique_ptr<VideoEncoder> VideoEncoder::Start(const std::filesystem::path& p
   posix_spawn_file_actions_adddup2(&actions, fds[0], STDIN_FILENO);
   posix_spawn_file_actions_addclose(&actions, fds[0]);
   pid_t pid = -1;
-  const int rc = posix_spawnp(&pid, options.ffmpeg.c_str(), &actions, nullptr, argv.data(), environ);
+  const int rc =
+      posix_spawnp(&pid, options.ffmpeg.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   close(fds[0]);
   if (rc != 0) {

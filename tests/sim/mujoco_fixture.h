@@ -15,8 +15,8 @@ class MujocoTest : public ::testing::Test {
     ResetMujocoWarningMessages();
   }
   void TearDown() override {
-    EXPECT_EQ(MujocoWarningMessageCount(), 0) << "last MuJoCo warning: "
-                                              << LastMujocoWarningMessage();
+    EXPECT_EQ(MujocoWarningMessageCount(), 0)
+        << "last MuJoCo warning: " << LastMujocoWarningMessage();
   }
   /// Fails the test if d has counted any warning.
   static void ExpectNoDataWarnings(const mjData* d) {

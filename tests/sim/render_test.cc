@@ -2,12 +2,12 @@
 // (not blank), the overlay draws, and ffmpeg turns frames into an MP4 that ffprobe can count.
 #include "foresight/sim/render.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
 #include <set>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "common/test_util.h"
 #include "foresight/sim/scene.h"
@@ -87,7 +87,8 @@ TEST_F(RenderTest, UnknownCameraAndOversizeAreRejected) {
 int FfprobeFrameCount(const std::filesystem::path& path) {
   const std::string command =
       "ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames "
-      "-of csv=p=0 '" + path.string() + "' 2>/dev/null";
+      "-of csv=p=0 '" +
+      path.string() + "' 2>/dev/null";
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) return -1;
   int frames = -1;
@@ -143,7 +144,8 @@ TEST_F(RenderTest, OddVideoSizeIsRejected) {
   VideoOptions video;
   video.width = 161;
   std::string error;
-  EXPECT_EQ(VideoEncoder::Start(foresight::testing::ScratchDir() / "x.mp4", video, &error), nullptr);
+  EXPECT_EQ(VideoEncoder::Start(foresight::testing::ScratchDir() / "x.mp4", video, &error),
+            nullptr);
   EXPECT_THAT(error, ::testing::HasSubstr("even"));
 }
 

@@ -3,12 +3,12 @@
 // still writes its summary with "complete": false, and bad input fails before any output.
 #include "foresight/sim/run.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
@@ -57,7 +57,8 @@ int CountLines(const std::string& text) {
 int FfprobeFrameCount(const std::filesystem::path& path) {
   const std::string command =
       "ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames "
-      "-of csv=p=0 '" + path.string() + "' 2>/dev/null";
+      "-of csv=p=0 '" +
+      path.string() + "' 2>/dev/null";
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) return -1;
   int frames = -1;

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -130,14 +131,23 @@ TEST(SegmentClosestPointsTest, CoincidentSegments) {
   EXPECT_NEAR(Closest(a0, a1, a1, a0).distance, 0.0, kTolerance);
 }
 
-// Brute force: the minimum over a dense grid of point pairs is never below the computed
-// distance and exceeds it by at most the grid's resolution.
+// Distance of point p to segment b0-b1 by projection (simple, independent of the code under
+// test).
+double PointSegmentDistance(const Vector3d& p, const Vector3d& b0, const Vector3d& b1) {
+  const Vector3d d = b1 - b0;
+  const double t =
+      d.squaredNorm() > 0 ? std::clamp((p - b0).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (p - (b0 + t * d)).norm();
+}
+
+// Brute force: the minimum over dense samples of a of the exact distance to b is never below
+// the computed distance and exceeds it by at most the sampling resolution on a.
 TEST(SegmentClosestPointsTest, MatchesBruteForceOnRandomSegmentsAndIsSymmetric) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> coord(-1.0, 1.0);
   auto random_point = [&] { return Vector3d(coord(rng), coord(rng), coord(rng)); };
-  constexpr int kGrid = 200;
-  for (int trial = 0; trial < 200; ++trial) {
+  constexpr int kSamples = 2000;
+  for (int trial = 0; trial < 300; ++trial) {
     const Vector3d a0 = random_point();
     Vector3d a1 = random_point();
     const Vector3d b0 = random_point();
@@ -145,17 +155,15 @@ TEST(SegmentClosestPointsTest, MatchesBruteForceOnRandomSegmentsAndIsSymmetric) 
     if (trial % 10 == 1) b1 = b0 + (a1 - a0) * 0.7;           // parallel
     if (trial % 10 == 2) a1 = a0;                             // a point
     if (trial % 10 == 3) b1 = b0 + (a1 - a0) * (1.0 + 1e-9);  // nearly parallel
+    if (trial % 10 == 4) b1 = b0;                             // b a point
     const auto c = Closest(a0, a1, b0, b1);
     ExpectConsistent(c, a0, a1, b0, b1);
     double brute = std::numeric_limits<double>::infinity();
-    for (int i = 0; i <= kGrid; ++i) {
-      const Vector3d p = a0 + (a1 - a0) * (static_cast<double>(i) / kGrid);
-      for (int j = 0; j <= kGrid; ++j) {
-        const Vector3d q = b0 + (b1 - b0) * (static_cast<double>(j) / kGrid);
-        brute = std::min(brute, (p - q).norm());
-      }
+    for (int i = 0; i <= kSamples; ++i) {
+      const Vector3d p = a0 + (a1 - a0) * (static_cast<double>(i) / kSamples);
+      brute = std::min(brute, PointSegmentDistance(p, b0, b1));
     }
-    const double resolution = ((a1 - a0).norm() + (b1 - b0).norm()) / kGrid;
+    const double resolution = (a1 - a0).norm() / kSamples;
     EXPECT_LE(c.distance, brute + 1e-12) << "trial " << trial;
     EXPECT_GE(c.distance, brute - resolution) << "trial " << trial;
     const auto swapped = Closest(b0, b1, a0, a1);

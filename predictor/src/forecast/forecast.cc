@@ -121,24 +121,59 @@ Forecast MotionPredictor::CalcForecastNormalized(
   return f;
 }
 
-void MotionPredictor::SampleGroup(const Forecast& forecast, int g, SamplingMode mode,
-                                  std::mt19937_64* rng, Eigen::Ref<Eigen::VectorXd> out) {
-  const int F = forecast.num_steps, L = forecast.num_latents;
-  FORESIGHT_THROW_UNLESS(g >= 0 && g < forecast.num_groups && out.size() == F);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const auto P = forecast.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
-  if (mode == SamplingMode::kCoherent) {
-    // All steps share the latent draw xi, which carries the temporal correlation (gp-model.md 3).
-    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1> xi(L);
-    for (int l = 0; l < L; ++l) xi(l) = normal(*rng);
-    out.noalias() = forecast.mean.col(g) + P * xi;
-    for (int t = 0; t < F; ++t) out(t) += std::sqrt(forecast.noise_var(t, g)) * normal(*rng);
-  } else {
-    for (int t = 0; t < F; ++t) {
-      const double sd = std::sqrt(P.row(t).squaredNorm() + forecast.noise_var(t, g));
-      out(t) = forecast.mean(t, g) + sd * normal(*rng);
+namespace {
+
+// Draws of every group of one forecast, with the per-step standard deviations computed once:
+// sqrt(D) for the coherent sampler, the marginal sd for the independent one. Each draw is
+// y_t = mean_t + sum_l psi_tl xi_l + sd_t eps_t (coherent; L + F normals) or
+// y_t = mean_t + sd_t eps_t (independent; F normals).
+class GroupSampler {
+ public:
+  GroupSampler(const Forecast& forecast, SamplingMode mode) : f_(forecast), mode_(mode) {
+    const int F = f_.num_steps, L = f_.num_latents;
+    sd_.resize(F, f_.num_groups);
+    for (int g = 0; g < f_.num_groups; ++g) {
+      const auto P = f_.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
+      if (mode_ == SamplingMode::kCoherent) {
+        sd_.col(g) = f_.noise_var.col(g).cwiseSqrt();
+      } else {
+        sd_.col(g) = (P.rowwise().squaredNorm() + f_.noise_var.col(g)).cwiseSqrt();
+      }
     }
   }
+  // Writes group g's F values to out[0], out[stride], ...
+  void Draw(int g, NormalRng* rng, double* out, Eigen::Index stride) const {
+    const int F = f_.num_steps, L = f_.num_latents;
+    const double* mean = f_.mean.col(g).data();
+    const double* sd = sd_.col(g).data();
+    if (mode_ == SamplingMode::kCoherent) {
+      // All steps share the latent draw xi, which carries the temporal correlation (gp-model.md 3).
+      double xi[8];
+      FORESIGHT_DEMAND(L <= 8);
+      for (int l = 0; l < L; ++l) xi[l] = rng->Next();
+      const double* P = f_.psi.col(static_cast<Eigen::Index>(g) * L).data();
+      for (int t = 0; t < F; ++t) {
+        double v = mean[t];
+        for (int l = 0; l < L; ++l) v += P[static_cast<Eigen::Index>(l) * F + t] * xi[l];
+        out[t * stride] = v + sd[t] * rng->Next();
+      }
+    } else {
+      for (int t = 0; t < F; ++t) out[t * stride] = mean[t] + sd[t] * rng->Next();
+    }
+  }
+
+ private:
+  const Forecast& f_;
+  SamplingMode mode_;
+  Eigen::MatrixXd sd_;  // (F x G)
+};
+
+}  // namespace
+
+void MotionPredictor::SampleGroup(const Forecast& forecast, int g, SamplingMode mode,
+                                  NormalRng* rng, Eigen::Ref<Eigen::VectorXd> out) {
+  FORESIGHT_THROW_UNLESS(g >= 0 && g < forecast.num_groups && out.size() == forecast.num_steps);
+  GroupSampler(forecast, mode).Draw(g, rng, out.data(), 1);
 }
 
 std::vector<Eigen::MatrixXd> MotionPredictor::SampleFeatures(const Forecast& forecast,
@@ -148,14 +183,13 @@ std::vector<Eigen::MatrixXd> MotionPredictor::SampleFeatures(const Forecast& for
   FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
   const int G = forecast.num_groups, F = forecast.num_steps;
   const FeatureNormalization& norm = model_.norm;
-  std::mt19937_64 rng(options.seed);
+  NormalRng rng(options.seed);
+  const GroupSampler sampler(forecast, options.mode);
   std::vector<Eigen::MatrixXd> samples(options.num_samples);
-  Eigen::VectorXd y(F);
   for (auto& sample : samples) {
     sample = norm.feature_mean.replicate(1, F);
     for (int g = 0; g < G; ++g) {
-      SampleGroup(forecast, g, options.mode, &rng, y);
-      sample.row(norm.active[g]) = y.transpose();
+      sampler.Draw(g, &rng, &sample(norm.active[g], 0), sample.rows());
     }
   }
   return samples;
@@ -175,37 +209,153 @@ PositionTrajectories MotionPredictor::SamplePositions(const Forecast& forecast,
   return out;
 }
 
+namespace {
+
+// Structure-of-arrays forward kinematics over N samples at once: every rotation entry and
+// position coordinate of a joint is an array over samples, so each operation is a vector loop.
+class BatchKinematics {
+ public:
+  BatchKinematics(Representation rep, int num_samples)
+      : rep_(rep), n_(num_samples), G_(kNumJoints), p_(kNumJoints), v_(6) {
+    for (auto& g : G_) {
+      for (auto& a : g) a.resize(n_);
+    }
+    for (auto& p : p_) {
+      for (auto& a : p) a.resize(n_);
+    }
+    for (auto& a : v_) a.resize(n_);
+    for (auto& a : c_) a.resize(n_);
+    is_static_.fill(false);
+    for (int j : StaticJoints()) is_static_[j] = true;
+  }
+
+  // Joint positions of every sample at one step. feature(f) returns the N values of feature f.
+  template <typename FeatureFn>
+  void Calc(const FeatureFn& feature) {
+    const Skeleton& sk = H36mSkeleton();
+    // The root: p = 0, G = I (the protocol's FK).
+    for (int a = 0; a < 3; ++a) {
+      p_[0][a].setZero();
+      for (int b = 0; b < 3; ++b) G_[0][3 * a + b].setConstant(a == b ? 1.0 : 0.0);
+    }
+    for (int j = 1; j < kNumJoints; ++j) {
+      const int P = sk.parent[j];
+      const auto& GP = G_[P];
+      const Eigen::Vector3d o = sk.p_PJ.col(j);
+      for (int a = 0; a < 3; ++a) {
+        p_[j][a] = p_[P][a] + o(0) * GP[3 * a] + o(1) * GP[3 * a + 1] + o(2) * GP[3 * a + 2];
+      }
+      if (is_static_[j]) {
+        G_[j] = GP;
+        continue;
+      }
+      DecodeRotations(j, feature);  // R_PJ into r_ (row-major entries)
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) {
+          G_[j][3 * a + b] =
+              GP[3 * a] * r_[b] + GP[3 * a + 1] * r_[3 + b] + GP[3 * a + 2] * r_[6 + b];
+        }
+      }
+    }
+  }
+  const Eigen::ArrayXd& p(int joint, int axis) const { return p_[joint][axis]; }
+
+ private:
+  template <typename FeatureFn>
+  void DecodeRotations(int j, const FeatureFn& feature) {
+    const int d = RepresentationSize(rep_);
+    for (int k = 0; k < d; ++k) feature((j - 1) * d + k, &v_[k]);
+    for (auto& a : r_) a.resize(n_);
+    if (rep_ == Representation::kSixD) {
+      // SixDToRotation, vectorised: b1 = c1/|c1|, b2 = normalise(c2 - (b1.c2) b1), b3 = b1 x b2.
+      auto &b1x = r_[0], &b1y = r_[3], &b1z = r_[6], &b2x = r_[1], &b2y = r_[4], &b2z = r_[7];
+      c_[0] = (v_[0].square() + v_[2].square() + v_[4].square()).rsqrt();
+      b1x = v_[0] * c_[0];
+      b1y = v_[2] * c_[0];
+      b1z = v_[4] * c_[0];
+      c_[1] = b1x * v_[1] + b1y * v_[3] + b1z * v_[5];
+      b2x = v_[1] - c_[1] * b1x;
+      b2y = v_[3] - c_[1] * b1y;
+      b2z = v_[5] - c_[1] * b1z;
+      c_[0] = (b2x.square() + b2y.square() + b2z.square()).rsqrt();
+      b2x *= c_[0];
+      b2y *= c_[0];
+      b2z *= c_[0];
+      r_[2] = b1y * b2z - b1z * b2y;
+      r_[5] = b1z * b2x - b1x * b2z;
+      r_[8] = b1x * b2y - b1y * b2x;
+      return;
+    }
+    double values[6];
+    for (int n = 0; n < n_; ++n) {
+      for (int k = 0; k < d; ++k) values[k] = v_[k](n);
+      const Eigen::Matrix3d R = DecodeRotation(rep_, values);
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) r_[3 * a + b](n) = R(a, b);
+      }
+    }
+  }
+
+  Representation rep_;
+  int n_;
+  std::vector<std::array<Eigen::ArrayXd, 9>> G_;  // (32) R_HJ entries, row-major, over samples
+  std::vector<std::array<Eigen::ArrayXd, 3>> p_;  // (32) p_HJ coordinates over samples
+  std::vector<Eigen::ArrayXd> v_;                 // (d) the joint's feature values
+  std::array<Eigen::ArrayXd, 9> r_;               // R_PJ entries of the joint being decoded
+  std::array<Eigen::ArrayXd, 2> c_;               // scratch
+  std::array<bool, kNumJoints> is_static_;
+};
+
+}  // namespace
+
 Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
                                          const Eigen::Ref<const Eigen::VectorXd>& last_values,
                                          const SamplingOptions& options) const {
-  const std::vector<Eigen::MatrixXd> features = SampleFeatures(forecast, options);
-  const int F = forecast.num_steps, N = options.num_samples;
+  std::string error;
+  FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
+  FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
+  const FeatureNormalization& norm = model_.norm;
+  const int G = forecast.num_groups, F = forecast.num_steps, N = options.num_samples;
+
+  // Draws in SampleFeatures' order (sample n, then group g), stored per group as (N x F).
+  std::vector<Eigen::MatrixXd> draws(G, Eigen::MatrixXd(N, F));
+  NormalRng rng(options.seed);
+  const GroupSampler sampler(forecast, options.mode);
+  for (int n = 0; n < N; ++n) {
+    for (int g = 0; g < G; ++g) sampler.Draw(g, &rng, &draws[g](n, 0), N);
+  }
+  std::vector<int> group_of(norm.num_features(), -1);
+  for (int g = 0; g < G; ++g) group_of[norm.active[g]] = g;
+
   Occupancy occ;
   occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
   occ.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
   occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
   occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
-  FeatureKinematics fk(model_.norm.representation);
-  // Welford's update: sums of squares minus squared means would cancel catastrophically for
-  // joints that barely move (the hips have zero spread).
-  std::vector<std::vector<Eigen::Matrix3d>> m2(
-      F, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
-  for (int n = 0; n < N; ++n) {
-    for (int t = 0; t < F; ++t) {
-      const Eigen::Matrix3Xd& p = fk.Calc(features[n].col(t).data());
-      Eigen::Matrix3Xd& mean = occ.mean_p_HJ[t + 1];
-      for (int j = 0; j < kNumJoints; ++j) {
-        const Eigen::Vector3d delta = p.col(j) - mean.col(j);
-        mean.col(j) += delta / (n + 1);
-        m2[t][j].noalias() += delta * (p.col(j) - mean.col(j)).transpose();
-      }
-    }
-  }
+  BatchKinematics fk(norm.representation, N);
+  std::array<Eigen::ArrayXd, 3> centred;
   for (int t = 0; t < F; ++t) {
+    fk.Calc([&](int f, Eigen::ArrayXd* out) {
+      const int g = group_of[f];
+      if (g >= 0) {
+        *out = draws[g].col(t).array();
+      } else {
+        out->setConstant(norm.feature_mean(f));
+      }
+    });
     for (int j = 0; j < kNumJoints; ++j) {
-      const Eigen::Matrix3d cov = 0.5 * (m2[t][j] + m2[t][j].transpose()) / N;
-      occ.cov_p_HJ[t + 1][j] = cov;
-      occ.sigma_p_HJ[t + 1].col(j) = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+      // Two passes (mean, then centred products): the hips barely move, and sums of squares
+      // minus squared means would cancel catastrophically.
+      for (int a = 0; a < 3; ++a) {
+        const double mean = fk.p(j, a).mean();
+        occ.mean_p_HJ[t + 1](a, j) = mean;
+        centred[a] = fk.p(j, a) - mean;
+      }
+      Eigen::Matrix3d& cov = occ.cov_p_HJ[t + 1][j];
+      for (int a = 0; a < 3; ++a) {
+        for (int b = a; b < 3; ++b) cov(a, b) = cov(b, a) = (centred[a] * centred[b]).sum() / N;
+      }
+      occ.sigma_p_HJ[t + 1].col(j) = cov.diagonal().cwiseSqrt();
     }
   }
   return occ;

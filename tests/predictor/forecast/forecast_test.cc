@@ -171,7 +171,7 @@ TEST(ForecastTest, SampleMomentsMatchTheForecast) {
   const int N = 10000;
   for (const int g : {5, 60}) {
     for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
-      std::mt19937_64 rng(3);
+      NormalRng rng(3);
       Eigen::MatrixXd Y(f.num_steps, N);
       for (int n = 0; n < N; ++n) MotionPredictor::SampleGroup(f, g, mode, &rng, Y.col(n));
       const Eigen::VectorXd mean = Y.rowwise().mean();

@@ -18,6 +18,7 @@
 
 #include "foresight/predictor/gp.h"
 #include "foresight/predictor/model_file.h"
+#include "foresight/predictor/random.h"
 
 namespace foresight {
 
@@ -90,7 +91,7 @@ class MotionPredictor {
   Forecast CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input) const;
 
   /// One draw of group g's F future values (representation units) into out (F), using rng.
-  static void SampleGroup(const Forecast& forecast, int g, SamplingMode mode, std::mt19937_64* rng,
+  static void SampleGroup(const Forecast& forecast, int g, SamplingMode mode, NormalRng* rng,
                           Eigen::Ref<Eigen::VectorXd> out);
   /// Draws feature trajectories: (N) x (D x F), pruned features refilled with their constants.
   /// Sample n, group g uses the n-th draw of one generator seeded with options.seed, groups in
@@ -101,7 +102,8 @@ class MotionPredictor {
   PositionTrajectories SamplePositions(const Forecast& forecast,
                                        const SamplingOptions& options) const;
   /// Mean and covariance of sampled positions per joint and step; step 0 is the FK of
-  /// last_values (99, the last observed archive frame).
+  /// last_values (99, the last observed archive frame). The samples are those of
+  /// SamplePositions(forecast, options); the work is vectorised over samples (~5 ms for 200).
   Occupancy CalcOccupancy(const Forecast& forecast,
                           const Eigen::Ref<const Eigen::VectorXd>& last_values,
                           const SamplingOptions& options) const;

@@ -7,9 +7,8 @@
 // joint limits. A scratch mjData is used so the simulation state is never touched.
 #pragma once
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "foresight/sim/panda.h"
 #include "foresight/sim/scene.h"
@@ -18,11 +17,11 @@ namespace foresight::sim {
 
 struct IkOptions {
   int max_iterations = 300;
-  double damping = 0.02;            ///< lambda [m]: regularises near singularities
-  double position_tolerance = 1e-4; ///< stop when |e| below this [m]
-  double max_step = 0.2;            ///< max |dq| per iteration [rad]
-  bool tool_axis_down = true;       ///< also ask z_T = -z_W (top-down grasp)
-  double axis_weight = 0.3;         ///< weight of the axis rows against the position rows [m/rad]
+  double damping = 0.02;             ///< lambda [m]: regularises near singularities
+  double position_tolerance = 1e-4;  ///< stop when |e| below this [m]
+  double max_step = 0.2;             ///< max |dq| per iteration [rad]
+  bool tool_axis_down = true;        ///< also ask z_T = -z_W (top-down grasp)
+  double axis_weight = 0.3;          ///< weight of the axis rows against the position rows [m/rad]
   bool IsValid(std::string* error) const;
 };
 
@@ -31,7 +30,7 @@ struct IkResult {
   double position_error = 0.0;          ///< |p_WT_target - p_WT(q)| [m]
   double axis_error = 0.0;              ///< angle between z_T and -z_W [rad]
   int iterations = 0;
-  bool converged = false;               ///< position_error <= position_tolerance
+  bool converged = false;  ///< position_error <= position_tolerance
 };
 
 /// Solves for q with the TCP at p_WT_target, starting from q_seed.

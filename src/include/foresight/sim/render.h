@@ -6,13 +6,13 @@
 //   renderer.Render(scene.model(), scene.mutable_data(), {{"d", "0.42 m"}}, &rgb);
 #pragma once
 
+#include <mujoco/mujoco.h>
+
 #include <functional>
 #include <memory>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <mujoco/mujoco.h>
 
 namespace foresight::sim {
 
@@ -41,7 +41,9 @@ class OffscreenRenderer {
 
   /// Hook called after mjv_updateScene to append decorative geoms (e.g. predicted regions,
   /// safety.md 8.4); it must keep scn->ngeom < scn->maxgeom.
-  void set_decorator(std::function<void(mjvScene*)> decorator) { decorator_ = std::move(decorator); }
+  void set_decorator(std::function<void(mjvScene*)> decorator) {
+    decorator_ = std::move(decorator);
+  }
 
   /// Renders d from the camera and returns width x height x 3 bytes (RGB, top row first).
   /// @param[in] overlay lines drawn top-left (empty: none)

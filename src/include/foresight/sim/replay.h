@@ -17,12 +17,12 @@
 // translation is dropped. Joint rotations below the root are exact.
 #pragma once
 
-#include <array>
-#include <vector>
+#include <mujoco/mujoco.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <mujoco/mujoco.h>
+#include <array>
+#include <vector>
 
 #include "foresight/predictor/kinematics.h"
 #include "foresight/predictor/motion_io.h"
@@ -43,8 +43,8 @@ struct ReplayOptions {
 
 /// The person at one instant, in W.
 struct HumanPose {
-  double t = 0.0;                                        ///< replay time [s]
-  Eigen::Isometry3d X_WH = Eigen::Isometry3d::Identity();  ///< the root (Hips) pose
+  double t = 0.0;                                                 ///< replay time [s]
+  Eigen::Isometry3d X_WH = Eigen::Isometry3d::Identity();         ///< the root (Hips) pose
   Eigen::Matrix3Xd p_WJ = Eigen::Matrix3Xd::Zero(3, kNumJoints);  ///< (3 x 32) joint origins [m]
   std::vector<Eigen::Matrix3d> R_WJ = std::vector<Eigen::Matrix3d>(kNumJoints);  ///< (32)
 };
@@ -87,7 +87,7 @@ class HumanReplay {
   double hip_height_ = 0.0;
   std::vector<std::array<Eigen::Matrix3d, kNumJoints>> keyframe_R_PJ_;     ///< (K) x 32
   std::vector<std::array<Eigen::Quaterniond, kNumJoints>> keyframe_q_PJ_;  ///< (K) x 32
-  std::vector<double> keyframe_heading_;   ///< (K) psi, unwrapped [rad]
+  std::vector<double> keyframe_heading_;          ///< (K) psi, unwrapped [rad]
   std::vector<Eigen::Vector3d> keyframe_root_T_;  ///< (K) T_A, y = 0 [m]
   mutable KinematicsData fk_;
 };

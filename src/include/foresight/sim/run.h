@@ -11,21 +11,20 @@
 
 #include <atomic>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "foresight/sim/scenario.h"
 
 namespace foresight::sim {
 
 struct RunOptions {
-  std::filesystem::path out_dir;     ///< created if missing
-  std::filesystem::path data_root;   ///< Human3.6M root (motion_io.h ResolveDataRoot)
-  bool no_video = false;             ///< skip the video even if the scenario asks for one
-  bool progress = false;             ///< a progress line on stderr (about once per second)
-  std::string ffmpeg = "ffmpeg";     ///< video encoder program
+  std::filesystem::path out_dir;    ///< created if missing
+  std::filesystem::path data_root;  ///< Human3.6M root (motion_io.h ResolveDataRoot)
+  bool no_video = false;            ///< skip the video even if the scenario asks for one
+  bool progress = false;            ///< a progress line on stderr (about once per second)
+  std::string ffmpeg = "ffmpeg";    ///< video encoder program
   /// Polled every control step; when it becomes true the run stops and writes its outputs with
   /// "complete": false (the CLI sets it from SIGINT).
   const std::atomic<bool>* stop_requested = nullptr;
@@ -34,26 +33,26 @@ struct RunOptions {
 /// Metrics and bookkeeping of one run (summary.json).
 struct RunSummary {
   bool complete = false;
-  std::string error;            ///< why the run ended early (empty if it did not)
-  double t_end = 0.0;           ///< simulated time reached [s]
-  double d_min = 0.0;           ///< min separation over the run [m]
-  double t_dmin = 0.0;          ///< when [s]
+  std::string error;                  ///< why the run ended early (empty if it did not)
+  double t_end = 0.0;                 ///< simulated time reached [s]
+  double d_min = 0.0;                 ///< min separation over the run [m]
+  double t_dmin = 0.0;                ///< when [s]
   std::vector<double> d_min_by_part;  ///< (kNumHumanParts) [m]
-  double t_violation = 0.0;     ///< time with d < S_p (ISO, any pair) [s]
-  int n_violation = 0;          ///< violation episodes
-  double max_violation_depth = 0.0;  ///< max(S_p - d) [m] (<= 0: never violated)
-  double violation_integral = 0.0;   ///< integral of max(0, S_p - d) dt [m s]
+  double t_violation = 0.0;           ///< time with d < S_p (ISO, any pair) [s]
+  int n_violation = 0;                ///< violation episodes
+  double max_violation_depth = 0.0;   ///< max(S_p - d) [m] (<= 0: never violated)
+  double violation_integral = 0.0;    ///< integral of max(0, S_p - d) dt [m s]
   int n_pstop = 0;
   double pstop_time_total = 0.0, pstop_time_max = 0.0;  ///< [s]
   double alpha_mean = 1.0;
   double time_scaled_fraction = 0.0;  ///< fraction of control steps with alpha < 1
-  int n_contact = 0;            ///< robot-human contact episodes (MuJoCo contacts)
-  int n_contact_critical = 0;   ///< of those, with robot speed > contact_speed_max
+  int n_contact = 0;                  ///< robot-human contact episodes (MuJoCo contacts)
+  int n_contact_critical = 0;         ///< of those, with robot speed > contact_speed_max
   int task_cycles = 0;
   std::vector<double> cycle_times;  ///< completion time of each cycle [s]
-  double run_wall_time = 0.0;   ///< [s]
-  double rtf = 0.0;             ///< simulated / wall time
-  int mujoco_warnings = 0;      ///< sum of d->warning[i].number plus warning messages
+  double run_wall_time = 0.0;       ///< [s]
+  double rtf = 0.0;                 ///< simulated / wall time
+  int mujoco_warnings = 0;          ///< sum of d->warning[i].number plus warning messages
   bool video_requested = false;
   bool video_written = false;
   int video_frames = 0;

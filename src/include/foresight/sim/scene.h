@@ -25,7 +25,7 @@
 
 namespace foresight::sim {
 
-inline constexpr double kTableHeight = 0.75;                       ///< table top [m]
+inline constexpr double kTableHeight = 0.75;                             ///< table top [m]
 inline const Eigen::Vector3d kDefaultRobotBase{0.0, 0.0, kTableHeight};  ///< p_WR [m]
 
 struct SceneOptions {

@@ -4,11 +4,11 @@
 // ffmpeg turns into an error return instead of killing the run.
 #pragma once
 
+#include <sys/types.h>
+
 #include <filesystem>
 #include <memory>
 #include <string>
-
-#include <sys/types.h>
 
 namespace foresight::sim {
 

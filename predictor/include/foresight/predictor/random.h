@@ -1,0 +1,48 @@
+// Fast, seeded standard-normal draws for sampling forecasts.
+//
+// std::normal_distribution costs ~30 ns a draw, and an occupancy needs about a million of them
+// (200 samples x 96 groups x 53 draws). NormalRng uses xoshiro256++ (Blackman and Vigna, 2018)
+// seeded through splitmix64, and Marsaglia and Tsang's ziggurat (2000) with 128 layers in
+// Doornik's formulation (2005): a few ns a draw, the same stream for a seed on every machine.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+namespace foresight {
+
+/// xoshiro256++: 64-bit outputs, period 2^256 - 1.
+class Xoshiro256 {
+ public:
+  explicit Xoshiro256(std::uint64_t seed);
+  std::uint64_t Next() {
+    const std::uint64_t result = Rotl(s_[0] + s_[3], 23) + s_[0];
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = Rotl(s_[3], 45);
+    return result;
+  }
+  /// Uniform on the open interval (0, 1), 53 random bits.
+  double NextOpenUnit() { return (static_cast<double>(Next() >> 11) + 0.5) * 0x1.0p-53; }
+
+ private:
+  static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::array<std::uint64_t, 4> s_{};
+};
+
+/// Standard normal draws by the ziggurat method.
+class NormalRng {
+ public:
+  explicit NormalRng(std::uint64_t seed) : bits_(seed) {}
+  double Next();
+
+ private:
+  double Tail(bool negative);
+  Xoshiro256 bits_;
+};
+
+}  // namespace foresight
