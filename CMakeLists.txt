@@ -14,6 +14,27 @@ option(FORESIGHT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FORESIGHT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra)
+
+# AVX2 + FMA roughly halve GP training time. Enabled only when this machine runs such code (the
+# build machine is the machine that runs it, as in CI); it must be global, never per target,
+# because Eigen's alignment and ABI must agree across all translation units.
+option(FORESIGHT_ENABLE_AVX2 "Compile for x86-64-v3 (AVX2, FMA) when the build machine supports it" ON)
+if(FORESIGHT_ENABLE_AVX2)
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS "-march=x86-64-v3")
+  check_cxx_source_runs("
+    #include <immintrin.h>
+    int main() {
+      __m256d a = _mm256_set1_pd(1.5), b = _mm256_set1_pd(2.0);
+      __m256d c = _mm256_fmadd_pd(a, b, a);
+      double out[4]; _mm256_storeu_pd(out, c);
+      return out[0] == 4.5 && __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1;
+    }" FORESIGHT_HOST_HAS_AVX2)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(FORESIGHT_HOST_HAS_AVX2)
+    add_compile_options(-march=x86-64-v3)
+  endif()
+endif()
 if(FORESIGHT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -9,6 +9,7 @@ void SetupAllCommands(CLI::App& app) {
   SetupPredictCommand(app);
   SetupValidateCommand(app);
   SetupRunCommand(app);
+  SetupEvalCommand(app);
 }
 
 }  // namespace foresight::cli

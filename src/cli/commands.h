@@ -10,6 +10,7 @@ void SetupTrainCommand(CLI::App& app);
 void SetupPredictCommand(CLI::App& app);
 void SetupValidateCommand(CLI::App& app);
 void SetupRunCommand(CLI::App& app);
+void SetupEvalCommand(CLI::App& app);
 
 /// Calls every Setup*Command above.
 void SetupAllCommands(CLI::App& app);

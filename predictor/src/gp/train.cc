@@ -380,6 +380,13 @@ double CalcMeanNll(const GpParameters& params, const GpTrainingData& data,
   const GpConfig& config = params.config();
   FORESIGHT_THROW_UNLESS(params.num_groups() == data.num_groups(), "group counts differ");
   FORESIGHT_THROW_UNLESS(!windows.empty(), "no windows");
+  // Checked here: an exception must not leave the OpenMP region below.
+  for (std::int64_t w : windows) {
+    FORESIGHT_THROW_UNLESS(w >= 0 && w < data.num_windows(), "window index " + std::to_string(w));
+  }
+  FORESIGHT_THROW_UNLESS(
+      config.input_size == data.input_size && config.output_size == data.output_size,
+      "window sizes of config and data differ");
   const GpPredictor predictor(params);
   const int G = data.num_groups();
   std::vector<double> sums(G, 0.0);

@@ -49,13 +49,20 @@ std::filesystem::path ResolveDataRoot(const std::string& flag = "");
 std::optional<std::filesystem::path> FindSequenceFile(const std::filesystem::path& root,
                                                       const SequenceId& id);
 
-/// Parses archive text. Every bad line is an InputError naming path_for_errors, the 1-based line
-/// and what was expected: a wrong value count, a non-number, NaN/Inf, an empty file.
+/// Parses archive text into values (99 x T), one column per line. Every line, the last included,
+/// must hold 99 comma-separated decimals and end with '\n' (or "\r\n"); the doubles are those of
+/// strtod (correctly rounded). Anything else is an InputError naming path_for_errors, the 1-based
+/// line and what was expected: a wrong value count ("expected 99 values, found 98"), a
+/// non-number or an empty line, NaN/Inf or out of range ("value 7: expected a finite number,
+/// found 'nan'"), an empty file (line 0), a last line without its newline (a truncated file).
+/// Never a shortened result. About 800 MB/s of text on one core (bench/motion_io_bench.cc).
 Eigen::MatrixXd ParseArchiveText(std::string_view text,
                                  const std::filesystem::path& path_for_errors);
 
-/// Reads a .txt or .txt.gz file (decided by content: gzip magic bytes). A truncated or corrupt
-/// gzip stream is an InputError naming the file.
+/// Reads a .txt or .txt.gz file (decided by content: gzip magic bytes; several gzip members are
+/// one file). A missing file, a truncated or corrupt gzip stream (including a CRC mismatch) or
+/// data after the stream is an InputError naming the file; errors in the text name the file
+/// (the .gz) and the line of the decompressed text.
 Eigen::MatrixXd ReadArchiveFile(const std::filesystem::path& path);
 
 /// Reads one recording from a dataset root. @throws InputError if it is missing or bad.

@@ -1,0 +1,148 @@
+#!/usr/bin/python3
+"""Plots of a `foresight eval` run from DIR/metrics.json into DIR/*.png.
+
+P1: kde_nll.png (KDE NLL vs horizon, 16 and 14 joints), crps.png (CRPS vs horizon),
+coverage.png (coverage at 50/80/95 % with the nominal lines), ade.png (best-of-K ADE/FDE of the
+methods at 1 s and 2 s). P2: mae.png (MAE vs horizon, ours against the baselines and the
+published rows). Uses only python3 and Debian's python3-matplotlib.
+
+Usage: /usr/bin/python3 scripts/plot_eval.py DIR
+"""
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+FPS = 25.0
+STYLE = {
+    "gp_coherent": dict(color="C0", ls="-"),
+    "gp_independent": dict(color="C1", ls="--"),
+    "zero_velocity": dict(color="C2", ls="-."),
+    "constant_velocity": dict(color="C3", ls=":"),
+}
+
+
+def times(n):
+    return [(k + 1) / FPS for k in range(n)]
+
+
+def save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print("wrote", path)
+
+
+def plot_p1(m, out):
+    methods = [(n, m["methods"][n]) for n in m["method_order"]]
+    windows = m["selection"]["num_windows"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for name, r in methods:
+        nll = r["overall"].get("kde_nll")
+        if not nll:
+            continue
+        axes[0].plot(times(len(nll["sum16"])), nll["sum16"], label=name, **STYLE.get(name, {}))
+        axes[1].plot(times(len(nll["sum14"])), nll["sum14"], label=name, **STYLE.get(name, {}))
+    axes[0].set_title("KDE NLL, 16 kept joints (hips degenerate)")
+    axes[1].set_title("KDE NLL, 14 joints (without hips)")
+    for ax in axes:
+        ax.set_xlabel("horizon [s]")
+        ax.set_ylabel("NLL (sum over joints)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"P1, {windows} windows")
+    save(fig, os.path.join(out, "kde_nll.png"))
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, r in methods:
+        crps = r["overall"].get("crps")
+        if crps:
+            ax.plot(times(len(crps["joints16"])), crps["joints16"], label=name + " (16)",
+                    **STYLE.get(name, {}))
+            if name == "gp_coherent":
+                ax.plot(times(len(crps["joints32"])), crps["joints32"], color="C0", alpha=0.5,
+                        label=name + " (32 zero-filled)")
+    ax.axhline(0.021, color="k", lw=0.8, ls="--", label="paper mean 0.021")
+    ax.set_xlabel("horizon [s]")
+    ax.set_ylabel("CRPS [m]")
+    ax.set_title(f"CRPS per coordinate, P1, {windows} windows")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(out, "crps.png"))
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    colors = {"50": "C0", "80": "C1", "95": "C2"}
+    for name, r in methods:
+        cov = r["overall"].get("coverage")
+        if not cov:
+            continue
+        ls = "-" if name == "gp_coherent" else "--"
+        for key, c in sorted(cov.items()):
+            ax.plot(times(len(c["joints14"])), c["joints14"], color=colors.get(key, "k"), ls=ls,
+                    label=f"{name} {key}%")
+    for key in colors:
+        ax.axhline(int(key) / 100.0, color=colors[key], lw=0.8, ls=":")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("horizon [s]")
+    ax.set_ylabel("empirical coverage (14 joints)")
+    ax.set_title("Coverage of central intervals (dotted: nominal)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    save(fig, os.path.join(out, "coverage.png"))
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    kind = "upsampled" if m["configuration"].get("upsample", True) else "raw"
+    labels, x = [], 0
+    for name, r in methods:
+        traj = r["overall"].get("trajectory", {})
+        for i, (h, v) in enumerate(sorted(traj.items())):
+            ax.bar(x + i * 0.4, v[kind]["ade"], width=0.38, color=f"C{i}",
+                   label=f"ADE {h}" if x == 0 else None)
+        labels.append(name)
+        x += 1
+    ax.set_xticks([i + 0.2 for i in range(len(labels))])
+    ax.set_xticklabels(labels, rotation=15, fontsize=8)
+    ax.set_ylabel("best-of-K ADE [m]")
+    ax.set_title("ADE against the baselines")
+    ax.legend()
+    ax.grid(alpha=0.3, axis="y")
+    save(fig, os.path.join(out, "ade.png"))
+
+
+def plot_p2(m, out):
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name in m["method_order"]:
+        curve = m["methods"][name]["overall"]["curve"]
+        ax.plot([40 * (k + 1) for k in range(len(curve))], curve, label=name,
+                **STYLE.get(name, {}))
+    ms = m["report_ms"]
+    for (name, row), c in zip(m["published"].items(), ["C2", "C5", "C6"]):
+        ax.plot(ms, row, "o", color=c, mfc="none", label=f"{name} (published, 15 actions)")
+    ax.set_xlabel("horizon [ms]")
+    ax.set_ylabel("MAE [rad]")
+    ax.set_title(f"P2 MAE, mean of {len(m['selection']['actions'])} actions")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    save(fig, os.path.join(out, "mae.png"))
+
+
+def main():
+    if len(sys.argv) != 2:
+        print(__doc__)
+        return 2
+    out = sys.argv[1]
+    with open(os.path.join(out, "metrics.json")) as f:
+        m = json.load(f)
+    if m["configuration"]["protocol"] == "p1":
+        plot_p1(m, out)
+    else:
+        plot_p2(m, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,253 @@
+// `foresight eval`: the evaluation protocols P1 and P2 (evaluation.md 6 and 7) with baselines,
+// written into a folder as metrics.json, report.md and PNG plots (scripts/plot_eval.py).
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "commands.h"
+#include "foresight/predictor/dataset.h"
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/evaluation.h"
+#include "foresight/predictor/file_util.h"
+#include "foresight/predictor/forecast.h"
+#include "foresight/predictor/model_file.h"
+
+namespace foresight::cli {
+
+namespace {
+
+struct EvalCommandOptions {
+  std::string model;
+  std::string data;
+  std::string protocol = "p1";
+  std::string out;
+  int samples = -1;  // -1: 1000 for P1, 50 for P2
+  int stochastic_samples = 50;
+  std::uint64_t seed = 0;
+  bool no_upsample = false;
+  int max_windows = 0;
+  int threads = 2;
+  int latency_repeats = 1000;
+  bool no_plots = false;
+};
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? "none" : s;
+}
+
+// The plotting script: relative to the cwd, else in the source tree above the build folder
+// holding the executable (build-x/foresight -> scripts/plot_eval.py).
+std::filesystem::path FindPlotScript() {
+  std::vector<std::filesystem::path> candidates = {"scripts/plot_eval.py"};
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "scripts/plot_eval.py");
+  for (const auto& p : candidates) {
+    if (std::filesystem::exists(p, ec)) return std::filesystem::absolute(p, ec);
+  }
+  return {};
+}
+
+void MakePlots(const std::filesystem::path& out) {
+  const std::filesystem::path script = FindPlotScript();
+  if (script.empty()) {
+    std::printf("plots: scripts/plot_eval.py not found; metrics.json and report.md are written\n");
+    return;
+  }
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
+    std::printf(
+        "plots: python3 with matplotlib is missing (apt install python3-matplotlib); "
+        "metrics.json and report.md are written\n");
+    return;
+  }
+  std::fflush(stdout);  // keep our lines before the script's
+  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + out.string() + "'";
+  if (std::system(cmd.c_str()) != 0) {
+    std::printf("plots: %s failed; metrics.json and report.md are written\n", cmd.c_str());
+  }
+}
+
+void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
+  const Protocol protocol = StringToProtocol(o.protocol);
+  const PredictorModel model = LoadPredictorModel(o.model);
+  const auto predictor = std::make_shared<const MotionPredictor>(model);
+  const auto root = ResolveDataRoot(o.data);
+  const WindowOptions& mw = model.window;
+
+  EvaluationOptions options;
+  options.num_samples = o.samples > 0 ? o.samples : (protocol == Protocol::kP1 ? 1000 : 50);
+  options.num_stochastic_samples = std::min(o.stochastic_samples, options.num_samples);
+  options.upsample = !o.no_upsample;
+  options.seed = o.seed;
+  options.num_threads = o.threads;
+  options.max_windows = o.max_windows;
+  options.progress = [](int done, int total, double left) {
+    std::printf("\r  windows %d / %d, about %.0f s left   ", done, total, left);
+    if (done == total) std::printf("\n");
+    std::fflush(stdout);
+  };
+  std::string problem;
+  if (!options.IsValid(&problem)) throw InputError(problem);
+
+  const MotionSet test = LoadMotions(root, TestSubjects(protocol));
+  TestWindowSelection selection;
+  if (protocol == Protocol::kP1) {
+    selection = SelectP1TestWindows(test, WindowOptions{12, 50, 25, true});
+  } else {
+    selection = SelectP2TestWindows(test);
+  }
+  if (mw.num_input_frames != selection.window.num_input_frames ||
+      mw.num_output_frames != selection.window.num_output_frames) {
+    throw InputError(o.model, 0,
+                     "the model forecasts H " + std::to_string(mw.num_input_frames) + " -> F " +
+                         std::to_string(mw.num_output_frames) + ", protocol " + o.protocol +
+                         " needs H " + std::to_string(selection.window.num_input_frames) +
+                         " -> F " + std::to_string(selection.window.num_output_frames) +
+                         " (train with --protocol " + o.protocol + ")");
+  }
+  if (model.provenance.protocol != o.protocol) {
+    std::printf("warning: the model was trained for protocol %s, evaluating %s\n",
+                model.provenance.protocol.c_str(), o.protocol.c_str());
+  }
+  const ForecasterList methods =
+      protocol == Protocol::kP1 ? MakeP1Forecasters(predictor) : MakeP2Forecasters(predictor);
+
+  std::printf(
+      "model %s: %s, trained on %s (%ld windows); validation: %s\n", o.model.c_str(),
+      RepresentationToString(model.norm.representation).c_str(),
+      Join(model.provenance.training_subjects).c_str(), model.provenance.num_training_windows,
+      model.provenance.validation.empty() ? "none recorded" : model.provenance.validation.c_str());
+  std::printf("protocol %s on %s: %d windows selected", o.protocol.c_str(),
+              Join(TestSubjects(protocol)).c_str(), selection.num_windows());
+  if (o.max_windows > 0) {
+    std::printf(" (evaluating the first %d%s)", o.max_windows,
+                protocol == Protocol::kP2 ? " per action" : "");
+  }
+  std::printf("\n");
+  std::vector<std::string> missing, excluded;
+  for (const auto& id : test.missing) missing.push_back(id.ToString());
+  for (const auto& id : test.excluded) excluded.push_back(id.ToString());
+  std::printf("missing files (%zu): %s\nexcluded: %s\n", missing.size(), Join(missing).c_str(),
+              Join(excluded).c_str());
+  for (const auto& [action, reason] : selection.skipped_actions) {
+    std::printf("skipped action %s: %s\n", action.c_str(), reason.c_str());
+  }
+  std::printf("methods:");
+  for (const auto& m : methods) std::printf(" %s", m->name().c_str());
+  std::printf(
+      "\nsampling modes: coherent (full F x F covariance) and independent per step "
+      "(the paper's); %d samples per window, seed %llu, %d threads\n",
+      options.num_samples, static_cast<unsigned long long>(options.seed), options.num_threads);
+
+  EvaluationRunInfo info;
+  info.protocol = o.protocol;
+  info.model_path = o.model;
+  info.data_root = root.string();
+  info.command = command_line;
+  info.provenance = model.provenance;
+  info.representation = RepresentationToString(model.norm.representation);
+  info.options = options;
+  {
+    const WindowRef& ref = selection.windows.at(0);
+    const Eigen::MatrixXd past =
+        test.motions.at(ref.sequence).values.middleCols(ref.start, mw.num_input_frames);
+    info.efficiency = MeasureEfficiency(*predictor, past, o.latency_repeats, 20);
+    info.has_efficiency = true;
+    std::printf(
+        "efficiency: %ld parameters, forecast %.3f ms, 50 samples -> positions %.2f ms, "
+        "1000 -> %.1f ms (medians)\n",
+        info.efficiency.num_parameters, info.efficiency.forecast_latency_ms,
+        info.efficiency.positions_latency_50_ms, info.efficiency.positions_latency_1000_ms);
+  }
+
+  const std::filesystem::path out(o.out);
+  std::filesystem::create_directories(out);
+  std::string json, md;
+  if (protocol == Protocol::kP1) {
+    const P1Result r = EvaluateP1(methods, test, selection, options);
+    json = P1ResultToJson(r, info);
+    md = P1ResultToMarkdown(r, info);
+    std::printf("P1 done in %.1f s over %d windows\n", r.wall_seconds, r.selection.num_windows);
+    std::printf("%-18s %10s %10s %9s %9s %8s %8s %8s %22s\n", "method", "NLL16", "NLL14", "CRPS16",
+                "CRPS32", "cov50", "cov80", "cov95", "1s APD/ADE/FDE");
+    for (const auto& m : r.methods) {
+      const auto& x = m.summary.all.mean;
+      const auto& t = x.SelectedTrajectory(options.upsample);
+      std::printf("%-18s %10.2f %10.2f %9.4f %9.4f %8.3f %8.3f %8.3f %8.3f/%.3f/%.3f\n",
+                  m.name.c_str(), x.kde_nll_sum16.size() ? x.kde_nll_sum16.mean() : NAN,
+                  x.kde_nll_sum14.size() ? x.kde_nll_sum14.mean() : NAN, x.crps16.mean(),
+                  x.crps32.mean(), x.coverage16.size() ? x.coverage16.col(0).mean() : NAN,
+                  x.coverage16.size() ? x.coverage16.col(1).mean() : NAN,
+                  x.coverage16.size() ? x.coverage16.col(2).mean() : NAN, t[0].apd, t[0].ade,
+                  t[0].fde);
+    }
+  } else {
+    const P2Result r = EvaluateP2(methods, test, selection, options);
+    json = P2ResultToJson(r, info);
+    md = P2ResultToMarkdown(r, info);
+    std::printf("P2 done in %.1f s over %d windows of %zu actions\n", r.wall_seconds,
+                r.selection.num_windows, r.selection.actions.size());
+    std::printf("%-18s  80 160 320 400 560 720 880 1000 ms\n", "method");
+    for (const auto& m : r.methods) {
+      std::printf("%-18s", m.name.c_str());
+      const Eigen::VectorXd a = MeanAngleErrorSummary::AtReportFrames(m.summary.table_mean);
+      for (int i = 0; i < a.size(); ++i) std::printf(" %.2f", a[i]);
+      std::printf("\n");
+    }
+  }
+  WriteFileAtomically(out / "metrics.json", json);
+  WriteFileAtomically(out / "report.md", md);
+  std::printf("wrote %s and %s\n", (out / "metrics.json").c_str(), (out / "report.md").c_str());
+  if (!o.no_plots) MakePlots(out);
+}
+
+}  // namespace
+
+void SetupEvalCommand(CLI::App& app) {
+  auto o = std::make_shared<EvalCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval",
+      "Evaluate a model on protocol P1 or P2 with baselines: metrics.json, report.md, plots");
+  cmd->add_option("--model", o->model, "Model file (foresight train --out)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--data", o->data,
+                  "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)");
+  cmd->add_option("--protocol", o->protocol, "p1 (probabilistic, S9 S11) or p2 (MAE, S5)")
+      ->check(CLI::IsMember({"p1", "p2"}))
+      ->capture_default_str();
+  cmd->add_option("--out", o->out, "Output folder")->required();
+  cmd->add_option("--samples", o->samples, "Samples per window (default 1000 for P1, 50 for P2)")
+      ->check(CLI::Range(2, 100000));
+  cmd->add_option("--stochastic-samples", o->stochastic_samples,
+                  "First K samples for CRPS and ADE/FDE/APD (P1)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Base seed of the samples")->capture_default_str();
+  cmd->add_flag("--no-upsample", o->no_upsample, "ADE/APD at 25 Hz instead of HT's x2 upsampling");
+  cmd->add_option("--max-windows", o->max_windows,
+                  "Evaluate only the first K windows (P2: per action), for quick runs")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", o->threads, "Threads over windows")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--latency-repeats", o->latency_repeats, "CalcForecast calls for the latency")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_flag("--no-plots", o->no_plots, "Do not run scripts/plot_eval.py");
+  cmd->callback([o, cmd]() {
+    std::string line = "foresight eval";
+    for (const auto& [name, value] : std::vector<std::pair<std::string, std::string>>{
+             {"--model", o->model}, {"--protocol", o->protocol}, {"--out", o->out}}) {
+      line += " " + name + " " + value;
+    }
+    (void)cmd;
+    RunEvalCommand(*o, line);
+  });
+}
+
+}  // namespace foresight::cli

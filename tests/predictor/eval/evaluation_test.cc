@@ -1,0 +1,252 @@
+// Tests predictor/src/eval: the zero-velocity baseline against the check values of
+// evaluation.md 7.4 and 7.5, the fast FK against the library's, metrics.json of a tiny P1 run,
+// and determinism (seed, thread count).
+#include "foresight/predictor/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common/test_util.h"
+#include "foresight/predictor/dataset.h"
+#include "foresight/predictor/forecast.h"
+#include "foresight/predictor/kinematics.h"
+#include "foresight/predictor/skeleton.h"
+
+namespace foresight {
+namespace {
+
+// A random-parameter model on the S1 walking normalisation, as forecast_test.cc builds it.
+PredictorModel MakeModel(int H, int F, std::uint64_t seed = 7) {
+  MotionSet set;
+  set.motions.push_back(
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S1", "walking", 1})));
+  PredictorModel model;
+  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
+  model.window = WindowOptions{H, F, 1};
+  GpConfig config;
+  config.input_size = H;
+  config.output_size = F;
+  config.num_inducing = 8;
+  model.params = GpParameters(config, model.norm.num_groups());
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int g = 0; g < model.params.num_groups(); ++g) {
+    GpBlockView v = model.params.view(g);
+    for (int s = 0; s < config.num_inducing_sets(); ++s) {
+      v.Z(s) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
+                                            [&] { return normal(rng); });
+    }
+    v.W() = Eigen::MatrixXd::NullaryExpr(config.num_latents, config.output_size,
+                                         [&] { return 0.5 * normal(rng); });
+    v.m() = Eigen::MatrixXd::NullaryExpr(config.num_inducing, config.num_latents,
+                                         [&] { return normal(rng); });
+    v.rho_t().setConstant(-3.0);
+    v.rho_0() = -4.0;
+    for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
+  }
+  model.provenance.training_subjects = {"S1"};
+  model.provenance.training_files = {"S1/walking_1"};
+  model.provenance.validation = "test";
+  model.provenance.command = "test";
+  return model;
+}
+
+const MotionSet& S9() {
+  static const MotionSet set = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S9"});
+  return set;
+}
+
+TEST(EvaluationTest, FastKinematicsMatchesTheLibrary) {
+  const Motion& m = S9().motions.at(0);
+  const Eigen::MatrixXd features = EncodeFeatures(Representation::kSixD, m.values.leftCols(7));
+  std::vector<Eigen::MatrixXd> samples = {features, features.rightCols(7).leftCols(7)};
+  samples[1].array() += 0.05;  // off the manifold: Gram-Schmidt must agree too
+  const PositionSamples p = FeaturesToPositions(Representation::kSixD, samples);
+  KinematicsData data(H36mSkeleton());
+  const auto kept = KeptJoints();
+  for (int n = 0; n < 2; ++n) {
+    for (int t = 0; t < 7; ++t) {
+      const Eigen::Matrix3Xd& q = CalcJointPositionsFromFeatures(
+          H36mSkeleton(), Representation::kSixD, samples[n].col(t), &data);
+      for (int j = 0; j < 16; ++j) {
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(p(n, t, j, c), q(c, kept[j]), 1e-12);
+      }
+    }
+  }
+}
+
+TEST(EvaluationTest, ConstantVelocityExtrapolatesFeatures) {
+  const Motion& m = S9().motions.at(0);
+  const ConstantVelocityForecaster cv(Representation::kExpmap);
+  const auto out = cv.SampleFutures(m.values.middleCols(100, 12), 3, 1, 0);
+  const Eigen::MatrixXd f = EncodeFeatures(Representation::kExpmap, m.values.middleCols(110, 2));
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].col(2).isApprox(f.col(1) + 3 * (f.col(1) - f.col(0)), 1e-14));
+}
+
+// evaluation.md 7.4: zero velocity on the 256-window selection of every evaluable S5 action.
+TEST(EvaluationTest, ZeroVelocityReproducesTheP2Table) {
+  const MotionSet s5 = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S5"});
+  const TestWindowSelection selection = SelectP2TestWindows(s5);
+  ASSERT_EQ(selection.num_windows(), 2816);
+  const ForecasterList methods = {std::make_shared<ZeroVelocityForecaster>(Representation::kSixD)};
+  EvaluationOptions options;
+  options.num_samples = 50;
+  const P2Result r = EvaluateP2(methods, s5, selection, options);
+  const MeanAngleErrorSummary& s = r.methods.at(0).summary;
+  ASSERT_EQ(s.actions.size(), 11u);
+  const std::map<std::string, std::vector<double>> table = {
+      {"walking", {0.43, 0.78, 1.23, 1.34, 1.50, 1.56, 1.58, 1.55}},
+      {"eating", {0.28, 0.53, 0.89, 1.03, 1.18, 1.33, 1.44, 1.49}},
+      {"greeting", {0.54, 0.91, 1.41, 1.59, 1.81, 2.01, 2.16, 2.23}},
+      {"posing", {0.40, 0.74, 1.20, 1.40, 1.72, 2.00, 2.29, 2.44}},
+      {"walkingtogether", {0.37, 0.66, 1.02, 1.15, 1.32, 1.39, 1.41, 1.43}},
+  };
+  for (std::size_t a = 0; a < s.actions.size(); ++a) {
+    EXPECT_EQ(s.num_windows[a], 256);
+    const auto it = table.find(s.actions[a]);
+    if (it == table.end()) continue;
+    const Eigen::VectorXd at = MeanAngleErrorSummary::AtReportFrames(s.action_mean[a]);
+    for (int i = 0; i < 8; ++i) EXPECT_NEAR(at[i], it->second[i], 0.005 + 1e-9) << it->first;
+  }
+  const std::vector<double> mean11 = {0.40, 0.70, 1.10, 1.23, 1.44, 1.60, 1.74, 1.81};
+  const Eigen::VectorXd at = MeanAngleErrorSummary::AtReportFrames(s.table_mean);
+  for (int i = 0; i < 8; ++i) EXPECT_NEAR(at[i], mean11[i], 0.005 + 1e-9) << "11-action mean";
+}
+
+// evaluation.md 7.5: zero-velocity ADE/FDE on the P1 windows. The check values were computed on
+// 2214 windows (with S11/sittingdown_2, gone from this copy); ours are on 2137, so they must agree
+// within a few percent, not to two decimals.
+TEST(EvaluationTest, ZeroVelocityP1AdeFdeNearTheCheckValues) {
+  const MotionSet test = LoadMotions(testing::DataRoot(), TestSubjects(Protocol::kP1));
+  const TestWindowSelection selection = SelectP1TestWindows(test);
+  ASSERT_EQ(selection.num_windows(), 2137);
+  const ForecasterList methods = {std::make_shared<ZeroVelocityForecaster>(Representation::kSixD)};
+  const P1Result r = EvaluateP1(methods, test, selection, EvaluationOptions{});
+  const ProbabilisticWindowMetrics& m = r.methods.at(0).summary.all.mean;
+  ASSERT_EQ(m.trajectory.size(), 2u);
+  const double tol = 0.03;  // relative
+  EXPECT_NEAR(m.trajectory[0].ade, 0.3613, tol * 0.3613);
+  EXPECT_NEAR(m.trajectory_upsampled[0].ade, 0.3624, tol * 0.3624);
+  EXPECT_NEAR(m.trajectory[0].fde, 0.5114, tol * 0.5114);
+  EXPECT_NEAR(m.trajectory[1].ade, 0.4671, tol * 0.4671);
+  EXPECT_NEAR(m.trajectory_upsampled[1].ade, 0.4678, tol * 0.4678);
+  EXPECT_NEAR(m.trajectory[1].fde, 0.6421, tol * 0.6421);
+  EXPECT_EQ(m.trajectory[0].apd, 0.0);
+  std::printf(
+      "zero velocity on %d windows: 1 s ADE %.4f (up %.4f) FDE %.4f; 2 s ADE %.4f (up "
+      "%.4f) FDE %.4f\n",
+      selection.num_windows(), m.trajectory[0].ade, m.trajectory_upsampled[0].ade,
+      m.trajectory[0].fde, m.trajectory[1].ade, m.trajectory_upsampled[1].ade, m.trajectory[1].fde);
+}
+
+class TinyP1Test : public ::testing::Test {
+ protected:
+  static std::string Run(int threads, std::uint64_t seed) {
+    static const auto predictor = std::make_shared<const MotionPredictor>(MakeModel(12, 50));
+    static const TestWindowSelection selection = SelectP1TestWindows(S9());
+    EvaluationOptions options;
+    options.num_samples = 24;
+    options.num_stochastic_samples = 10;
+    options.sample_batch = 10;  // three batches, the last one short
+    options.max_windows = 5;
+    options.num_threads = threads;
+    options.seed = seed;
+    const P1Result r = EvaluateP1(MakeP1Forecasters(predictor), S9(), selection, options);
+    EvaluationRunInfo info;
+    info.protocol = "p1";
+    info.options = options;
+    nlohmann::json j = nlohmann::json::parse(P1ResultToJson(r, info));
+    j.erase("wall_seconds");
+    j["configuration"].erase("num_threads");
+    return j.dump();
+  }
+};
+
+void ExpectFiniteCurve(const nlohmann::json& c, std::size_t size, const std::string& what) {
+  ASSERT_TRUE(c.is_array()) << what;
+  EXPECT_EQ(c.size(), size) << what;
+  for (const auto& v : c) EXPECT_TRUE(v.is_number() && std::isfinite(v.get<double>())) << what;
+}
+
+TEST_F(TinyP1Test, MetricsJsonHasTheDocumentedFields) {
+  const nlohmann::json j = nlohmann::json::parse(Run(2, 3));
+  EXPECT_EQ(j["selection"]["num_windows"], 5);
+  EXPECT_EQ(j["configuration"]["num_samples"], 24);
+  const std::vector<std::string> names = {"gp_coherent", "gp_independent", "zero_velocity",
+                                          "constant_velocity"};
+  EXPECT_EQ(j["method_order"].get<std::vector<std::string>>(), names);
+  for (const auto& name : names) {
+    const auto& o = j["methods"][name]["overall"];
+    EXPECT_EQ(o["num_windows"], 5) << name;
+    ExpectFiniteCurve(o["crps"]["joints16"], 50, name + " crps16");
+    ExpectFiniteCurve(o["crps"]["joints32"], 50, name + " crps32");
+    for (const std::string h : {"1.00s", "2.00s"}) {
+      for (const std::string k : {"raw", "upsampled"}) {
+        for (const std::string m : {"ade", "fde", "apd"}) {
+          EXPECT_TRUE(std::isfinite(o["trajectory"][h][k][m].get<double>())) << name << h << m;
+        }
+      }
+    }
+    EXPECT_FALSE(j["methods"][name]["per_action"].empty());
+    if (name.rfind("gp_", 0) == 0) {
+      ExpectFiniteCurve(o["kde_nll"]["sum16"], 50, name + " nll16");
+      ExpectFiniteCurve(o["kde_nll"]["sum14"], 50, name + " nll14");
+      for (const std::string l : {"50", "80", "95"}) {
+        ExpectFiniteCurve(o["coverage"][l]["joints16"], 50, name + " coverage");
+        // Hips always covered: 16-joint coverage >= 14-joint share scaled by 14/16.
+        EXPECT_GE(o["coverage"][l]["mean16"].get<double>() + 1e-12,
+                  14.0 / 16.0 * o["coverage"][l]["mean14"].get<double>() + 2.0 / 16.0);
+      }
+      EXPECT_GT(o["trajectory"]["1.00s"]["raw"]["apd"].get<double>(), 0.0);
+    } else {
+      EXPECT_FALSE(o.contains("kde_nll"));
+      EXPECT_EQ(o["trajectory"]["1.00s"]["raw"]["apd"].get<double>(), 0.0);
+    }
+  }
+}
+
+TEST_F(TinyP1Test, SameResultsForOneAndTwoThreads) { EXPECT_EQ(Run(1, 5), Run(2, 5)); }
+
+TEST_F(TinyP1Test, DeterministicForASeed) {
+  const std::string a = Run(2, 11);
+  EXPECT_EQ(a, Run(2, 11));
+  EXPECT_NE(a, Run(2, 12));
+}
+
+TEST(EvaluationTest, TinyP2RunAndEfficiency) {
+  const auto predictor = std::make_shared<const MotionPredictor>(MakeModel(50, 25));
+  const MotionSet s5 = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S5"});
+  const TestWindowSelection selection = SelectP2TestWindows(s5);
+  EvaluationOptions options;
+  options.num_samples = 8;
+  options.num_stochastic_samples = 8;
+  options.max_windows = 2;
+  const P2Result r = EvaluateP2(MakeP2Forecasters(predictor), s5, selection, options);
+  EXPECT_EQ(r.selection.num_windows, 22);
+  for (const auto& m : r.methods) {
+    EXPECT_EQ(m.summary.actions.size(), 11u);
+    for (int t = 0; t < 25; ++t) EXPECT_TRUE(std::isfinite(m.summary.table_mean[t])) << m.name;
+  }
+  EvaluationRunInfo info;
+  info.protocol = "p2";
+  info.options = options;
+  const nlohmann::json j = nlohmann::json::parse(P2ResultToJson(r, info));
+  ExpectFiniteCurve(j["methods"]["gp_coherent"]["overall"]["at_report_frames"], 8, "p2 table");
+  EXPECT_NE(P2ResultToMarkdown(r, info).find("Zero Vel (published) | 0.40 | 0.70"),
+            std::string::npos);
+  const WindowRef& ref = selection.windows[0];
+  const EfficiencyNumbers e = MeasureEfficiency(
+      *predictor, s5.motions[ref.sequence].values.middleCols(ref.start, 50), 5, 2);
+  EXPECT_EQ(e.num_parameters, predictor->model().params.data().size());
+  EXPECT_GT(e.forecast_latency_ms, 0.0);
+}
+
+}  // namespace
+}  // namespace foresight
