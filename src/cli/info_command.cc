@@ -14,6 +14,7 @@
 
 #include "commands.h"
 #include "foresight/predictor/dataset.h"
+#include "foresight/predictor/model_file.h"
 #include "foresight/predictor/motion_io.h"
 
 namespace foresight::cli {
@@ -23,6 +24,7 @@ namespace {
 struct InfoCommandOptions {
   std::string data;   ///< dataset root ("" = $H36M_DIR, else the default)
   bool json = false;  ///< print JSON instead of text
+  std::string model;  ///< describe this model file instead of the archive
 };
 
 constexpr Representation kRepresentations[] = {Representation::kExpmap, Representation::kQuaternion,
@@ -58,7 +60,62 @@ std::string Join(const std::vector<std::string>& items, const char* sep) {
   return out;
 }
 
+// `info --model FILE`: the model's configuration, size and provenance.
+void RunModelInfo(const std::string& path, bool json) {
+  const PredictorModel model = LoadPredictorModel(path);
+  const GpConfig& c = model.params.config();
+  const ModelProvenance& p = model.provenance;
+  nlohmann::json out = {
+      {"model", path},
+      {"representation", RepresentationToString(model.norm.representation)},
+      {"num_groups", model.params.num_groups()},
+      {"num_input_frames", c.input_size},
+      {"num_output_frames", c.output_size},
+      {"num_latents", c.num_latents},
+      {"num_inducing", c.num_inducing},
+      {"kernel", GpKernelToString(c.kernel) + (c.linear_term ? " + linear" : "")},
+      {"shared_inducing", c.shared_inducing},
+      {"whitened", c.whitened},
+      {"num_parameters_gpytorch", model.params.CountGpytorchParameters()},
+      {"num_stored_doubles", model.params.data().size()},
+      {"protocol", p.protocol},
+      {"training_subjects", p.training_subjects},
+      {"num_training_files", p.training_files.size()},
+      {"num_training_windows", p.num_training_windows},
+      {"validation", p.validation},
+      {"epochs", p.epochs},
+      {"best_epoch", p.best_epoch},
+      {"best_val_nll", p.best_val_nll},
+      {"train_seconds", p.train_seconds},
+      {"seed", p.seed},
+      {"command", p.command},
+  };
+  if (json) {
+    std::printf("%s\n", out.dump(2).c_str());
+    return;
+  }
+  std::printf("model %s\n", path.c_str());
+  std::printf("  %d groups (%s), H = %d, F = %d, L = %d, M = %d, kernel %s, %s inducing inputs\n",
+              model.params.num_groups(), RepresentationToString(model.norm.representation).c_str(),
+              c.input_size, c.output_size, c.num_latents, c.num_inducing,
+              out["kernel"].get<std::string>().c_str(),
+              c.shared_inducing ? "shared" : "per-latent");
+  std::printf("  parameters: %lld as GPyTorch counts them (%.3f M)\n",
+              static_cast<long long>(model.params.CountGpytorchParameters()),
+              model.params.CountGpytorchParameters() / 1e6);
+  std::printf(
+      "  trained on %s (%s, %zu files, %ld windows), %d epochs, best epoch %d, val nll %.5f\n",
+      Join(p.training_subjects, " ").c_str(), p.protocol.c_str(), p.training_files.size(),
+      p.num_training_windows, p.epochs, p.best_epoch, p.best_val_nll);
+  std::printf("  validation: %s\n", p.validation.c_str());
+  std::printf("  command: %s\n", p.command.c_str());
+}
+
 void RunInfoCommand(const InfoCommandOptions& options) {
+  if (!options.model.empty()) {
+    RunModelInfo(options.model, options.json);
+    return;
+  }
   const std::filesystem::path root = ResolveDataRoot(options.data);
 
   std::vector<SequenceCount> counts;
@@ -268,6 +325,9 @@ void SetupInfoCommand(CLI::App& app) {
                   "Dataset root holding dataset/S<k>/<action>_<n>.txt[.gz] (default: $H36M_DIR, "
                   "else ../shared/data/h3.6m)");
   cmd->add_flag("--json", options->json, "Print the numbers as JSON");
+  cmd->add_option("--model", options->model,
+                  "Describe this model file instead (configuration, parameter count, provenance)")
+      ->check(CLI::ExistingFile);
   cmd->footer(
       "Exit codes: 0 success, 2 bad input (missing folder, bad archive file: the message names "
       "the file and line).");

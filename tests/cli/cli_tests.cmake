@@ -111,3 +111,26 @@ add_test(NAME cli_run_smoke
   COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet && test -s \"$0/log.csv\" && test -s \"$0/scenario.yaml\" && grep -q '\"complete\": true' \"$0/summary.json\" && frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 \"$0/video.mp4\") && echo \"frames: $frames\" && test \"$frames\" = 75"
           ${_scratch}/run_smoke ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)
+
+# The predictor commands, on the committed default model.
+set(_default_model "${CMAKE_SOURCE_DIR}/models/p1_6d.fsgp")
+foresight_cli_test(cli_info_model RC 0 CMD info --model ${_default_model}
+  EXPECT "96 groups \\(6d\\), H = 12, F = 50, L = 3, M = 25" "236448 as GPyTorch counts them"
+         "trained on S1 S5 S6 S7 S8" "no test subjects")
+foresight_cli_test(cli_predict_json RC 0
+  CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 100
+      --samples 2 --stat-samples 50 --json
+  EXPECT "\"num_steps\":50" "\"joint_names\":" "\"radius95\":" "\"samples\":")
+foresight_cli_test(cli_predict_frame_out_of_range RC 2
+  CMD predict --model ${_default_model} --frame 100000
+  EXPECT "error: --frame 100000 is out of range for S9/walking_1")
+foresight_cli_test(cli_predict_not_a_model RC 2
+  CMD predict --model ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml
+  EXPECT "error: .*smoke.yaml: not a foresight model file")
+foresight_cli_test(cli_train_unknown_action RC 2
+  CMD train --actions walkin --out ${_scratch}/never.fsgp
+  EXPECT "error: unknown action 'walkin'")
+foresight_cli_test(cli_train_slice RC 0
+  CMD train --subjects S1 --actions walking --epochs 1 --minibatch 1024 --inducing 8
+      --val-from none --out ${_scratch}/slice.fsgp
+  EXPECT "epoch +1 " "train: wrote .*slice.fsgp")
