@@ -165,7 +165,7 @@ TEST(SegmentClosestPointsTest, MatchesBruteForceOnRandomSegmentsAndIsSymmetric) 
     }
     const double resolution = (a1 - a0).norm() / kSamples;
     EXPECT_LE(c.distance, brute + 1e-12) << "trial " << trial;
-    EXPECT_GE(c.distance, brute - resolution) << "trial " << trial;
+    EXPECT_GE(c.distance, brute - resolution - 1e-12) << "trial " << trial;  // + rounding
     const auto swapped = Closest(b0, b1, a0, a1);
     EXPECT_NEAR(swapped.distance, c.distance, 1e-12) << "trial " << trial;
     // Reversing a segment's direction changes nothing either.

@@ -187,7 +187,11 @@ TEST(Train, KMeansFindsSeparatedClusters) {
   truth << 0, 10, 0, 0, 0, 10;
   MatrixXd points(2, 300);
   for (int j = 0; j < 300; ++j) {
-    points.col(j) = truth.col(j % 3) + 0.1 * Eigen::Vector2d(n01(rng), n01(rng));
+    // Two scalar draws (not an Eigen::Vector2d temporary, which GCC 12 with AVX flags wrongly
+    // reports under -Warray-bounds).
+    const double dx = n01(rng), dy = n01(rng);
+    points(0, j) = truth(0, j % 3) + 0.1 * dx;
+    points(1, j) = truth(1, j % 3) + 0.1 * dy;
   }
   const MatrixXd c = CalcKMeans(points, 3, 100, 9);
   for (int k = 0; k < 3; ++k) {
