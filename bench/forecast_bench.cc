@@ -66,3 +66,28 @@ BENCHMARK(BM_Occupancy200Samples)->Arg(200)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace foresight
+
+namespace foresight {
+namespace {
+
+// 1000 feature trajectories (what one P1 evaluation window draws), and their positions.
+void BM_SampleFeatures(benchmark::State& state) {
+  omp_set_num_threads(1);
+  const Fixture& f = GetFixture();
+  const Forecast forecast = f.predictor->CalcForecast(f.past);
+  const SamplingOptions options{static_cast<int>(state.range(0)), SamplingMode::kCoherent, 1};
+  for (auto _ : state) benchmark::DoNotOptimize(f.predictor->SampleFeatures(forecast, options));
+}
+BENCHMARK(BM_SampleFeatures)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+void BM_SamplePositions(benchmark::State& state) {
+  omp_set_num_threads(1);
+  const Fixture& f = GetFixture();
+  const Forecast forecast = f.predictor->CalcForecast(f.past);
+  const SamplingOptions options{static_cast<int>(state.range(0)), SamplingMode::kCoherent, 1};
+  for (auto _ : state) benchmark::DoNotOptimize(f.predictor->SamplePositions(forecast, options));
+}
+BENCHMARK(BM_SamplePositions)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace foresight
