@@ -48,7 +48,10 @@ class FeatureKinematics {
 Eigen::MatrixXd Forecast::CalcCovariance(int g) const {
   FORESIGHT_THROW_UNLESS(g >= 0 && g < num_groups, "group " + std::to_string(g));
   const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_latents, num_latents);
-  Eigen::MatrixXd cov = P * P.transpose();
+  // One triangle, mirrored: a plain GEMM with FMA need not give a bit-symmetric result.
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(num_steps, num_steps);
+  cov.selfadjointView<Eigen::Lower>().rankUpdate(P);
+  cov.triangularView<Eigen::StrictlyUpper>() = cov.transpose();
   cov.diagonal() += noise_var.col(g);
   return cov;
 }

@@ -31,7 +31,10 @@ GpPrediction::GpPrediction(const GpConfig& config) {
 }
 
 MatrixXd GpPrediction::CovF() const {
-  MatrixXd cov = psi * psi.transpose();
+  // One triangle, mirrored: a plain GEMM with FMA need not give a bit-symmetric result.
+  MatrixXd cov = MatrixXd::Zero(psi.rows(), psi.rows());
+  cov.selfadjointView<Eigen::Lower>().rankUpdate(psi);
+  cov.triangularView<Eigen::StrictlyUpper>() = cov.transpose();
   cov.diagonal().array() += jitter_y;
   return cov;
 }

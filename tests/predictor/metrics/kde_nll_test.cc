@@ -51,7 +51,10 @@ Eigen::Matrix3Xd RandomSamples(int n, unsigned seed) {
 }
 
 TEST(KdeNllTest, MatchesDirectMixtureEvaluation) {
-  for (const int n : {2, 3, 7, 40}) {
+  // n >= 4: a full-rank sample covariance. Fewer samples are singular but for the 1e-14 jitter,
+  // where the explicit inverse and determinant of this reference lose every digit (the jitter
+  // path is tested below against its closed form).
+  for (const int n : {4, 7, 40}) {
     const Eigen::Matrix3Xd x = RandomSamples(n, 11 + n);
     for (const Eigen::Vector3d& y :
          {Eigen::Vector3d(0.1, -0.4, 0.2), Eigen::Vector3d(0.15, -0.38, 0.21),
