@@ -13,6 +13,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/metrics.h"
 #include "foresight/predictor/rotation.h"
+#include "metrics/metrics_internal.h"
 
 namespace foresight {
 
@@ -134,17 +135,7 @@ void MeanAngleErrorAccumulator::Merge(const MeanAngleErrorAccumulator& other) {
 }
 
 MeanAngleErrorSummary MeanAngleErrorAccumulator::Finalize() const {
-  FORESIGHT_THROW_UNLESS(!entries_.empty(), "no window was added");
-  std::vector<std::size_t> order(entries_.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [this](std::size_t a, std::size_t b) {
-    return entries_[a].window_index < entries_[b].window_index;
-  });
-  for (std::size_t i = 1; i < order.size(); ++i) {
-    FORESIGHT_THROW_UNLESS(
-        entries_[order[i]].window_index != entries_[order[i - 1]].window_index,
-        "window " + std::to_string(entries_[order[i]].window_index) + " was added twice");
-  }
+  const std::vector<std::size_t> order = internal::WindowOrder(entries_);
   // Sums in window-index order, so that the split over threads cannot change the rounding.
   std::map<std::string, std::pair<Eigen::VectorXd, int>> per_action;
   for (const std::size_t i : order) {

@@ -3,8 +3,12 @@
 // that the fixture-tested primitives and the fast window path are the same code.
 #pragma once
 
+#include <algorithm>
+#include <numeric>
+#include <string>
 #include <vector>
 
+#include "foresight/predictor/error.h"
 #include "foresight/predictor/metrics.h"
 
 namespace foresight::internal {
@@ -62,5 +66,24 @@ inline double UpperProbability(double level) { return (1.0 + level) / 2.0; }
 
 /// Throws std::invalid_argument unless samples and truth have the same T and J.
 void CheckSameShape(const PositionSamples& samples, const PositionTrajectory& truth);
+
+/// Indices of entries (each with a window_index) sorted by window index, so that accumulators
+/// sum in window order whatever the split over threads was. @throws std::invalid_argument if
+/// no entry was added or a window was added twice.
+template <typename Entry>
+std::vector<std::size_t> WindowOrder(const std::vector<Entry>& entries) {
+  FORESIGHT_THROW_UNLESS(!entries.empty(), "no window was added");
+  std::vector<std::size_t> order(entries.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&entries](std::size_t a, std::size_t b) {
+    return entries[a].window_index < entries[b].window_index;
+  });
+  for (std::size_t i = 1; i < order.size(); ++i) {
+    FORESIGHT_THROW_UNLESS(
+        entries[order[i]].window_index != entries[order[i - 1]].window_index,
+        "window " + std::to_string(entries[order[i]].window_index) + " was added twice");
+  }
+  return order;
+}
 
 }  // namespace foresight::internal

@@ -297,17 +297,7 @@ void ProbabilisticMetricsAccumulator::Merge(const ProbabilisticMetricsAccumulato
 }
 
 ProbabilisticMetricsSummary ProbabilisticMetricsAccumulator::Finalize() const {
-  FORESIGHT_THROW_UNLESS(!entries_.empty(), "no window was added");
-  std::vector<std::size_t> order(entries_.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [this](std::size_t a, std::size_t b) {
-    return entries_[a].window_index < entries_[b].window_index;
-  });
-  for (std::size_t i = 1; i < order.size(); ++i) {
-    FORESIGHT_THROW_UNLESS(
-        entries_[order[i]].window_index != entries_[order[i - 1]].window_index,
-        "window " + std::to_string(entries_[order[i]].window_index) + " was added twice");
-  }
+  const std::vector<std::size_t> order = internal::WindowOrder(entries_);
   // A plain mean over all windows (evaluation.md 7.1 item 5), summed in window-index order.
   ProbabilisticMetricsSummary summary;
   summary.all.mean = ZeroLike(entries_.front().metrics);
