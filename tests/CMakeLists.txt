@@ -9,6 +9,10 @@ target_compile_definitions(foresight_test_util PRIVATE
   FORESIGHT_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FORESIGHT_TEST_BINARY_DIR="${CMAKE_BINARY_DIR}")
 
+# A random-parameter predictor model shared by the forecast and evaluation tests.
+add_library(foresight_test_models STATIC common/random_model.cc)
+target_link_libraries(foresight_test_models PUBLIC foresight::forecast foresight_test_util)
+
 # foresight_add_tests(<folder> <library>): one executable per <folder>/*_test.cc, named
 # <folder with / replaced by _>_<stem>, linked with <library>; every TEST becomes a ctest.
 function(foresight_add_tests folder library)
@@ -27,8 +31,8 @@ endfunction()
 foresight_add_tests(predictor/motion foresight::motion)
 foresight_add_tests(predictor/metrics foresight::metrics)
 foresight_add_tests(predictor/gp foresight::gp)
-foresight_add_tests(predictor/forecast foresight::forecast)
-foresight_add_tests(predictor/eval foresight::eval)
+foresight_add_tests(predictor/forecast foresight_test_models)
+foresight_add_tests(predictor/eval "foresight::eval;foresight_test_models")
 foresight_add_tests(sim foresight::sim)
 foresight_add_tests(cli foresight::sim)
 

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/random_model.h"
 #include "common/test_util.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/forecast.h"
@@ -20,42 +21,6 @@
 
 namespace foresight {
 namespace {
-
-// A random-parameter model on the S1 walking normalisation, as forecast_test.cc builds it.
-PredictorModel MakeModel(int H, int F, std::uint64_t seed = 7) {
-  MotionSet set;
-  set.motions.push_back(
-      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S1", "walking", 1})));
-  PredictorModel model;
-  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
-  model.window = WindowOptions{H, F, 1};
-  GpConfig config;
-  config.input_size = H;
-  config.output_size = F;
-  config.num_inducing = 8;
-  model.params = GpParameters(config, model.norm.num_groups());
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  for (int g = 0; g < model.params.num_groups(); ++g) {
-    GpBlockView v = model.params.view(g);
-    for (int s = 0; s < config.num_inducing_sets(); ++s) {
-      v.Z(s) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
-                                            [&] { return normal(rng); });
-    }
-    v.W() = Eigen::MatrixXd::NullaryExpr(config.num_latents, config.output_size,
-                                         [&] { return 0.5 * normal(rng); });
-    v.m() = Eigen::MatrixXd::NullaryExpr(config.num_inducing, config.num_latents,
-                                         [&] { return normal(rng); });
-    v.rho_t().setConstant(-3.0);
-    v.rho_0() = -4.0;
-    for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
-  }
-  model.provenance.training_subjects = {"S1"};
-  model.provenance.training_files = {"S1/walking_1"};
-  model.provenance.validation = "test";
-  model.provenance.command = "test";
-  return model;
-}
 
 const MotionSet& S9() {
   static const MotionSet set = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S9"});
@@ -149,7 +114,8 @@ TEST(EvaluationTest, ZeroVelocityP1AdeFdeNearTheCheckValues) {
 class TinyP1Test : public ::testing::Test {
  protected:
   static std::string Run(int threads, std::uint64_t seed) {
-    static const auto predictor = std::make_shared<const MotionPredictor>(MakeModel(12, 50));
+    static const auto predictor =
+        std::make_shared<const MotionPredictor>(testing::MakeRandomModel(12, 50));
     static const TestWindowSelection selection = SelectP1TestWindows(S9());
     EvaluationOptions options;
     options.num_samples = 24;
@@ -221,7 +187,7 @@ TEST_F(TinyP1Test, DeterministicForASeed) {
 }
 
 TEST(EvaluationTest, TinyP2RunAndEfficiency) {
-  const auto predictor = std::make_shared<const MotionPredictor>(MakeModel(50, 25));
+  const auto predictor = std::make_shared<const MotionPredictor>(testing::MakeRandomModel(50, 25));
   const MotionSet s5 = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S5"});
   const TestWindowSelection selection = SelectP2TestWindows(s5);
   EvaluationOptions options;

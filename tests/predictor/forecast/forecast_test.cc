@@ -12,6 +12,7 @@
 #include <fstream>
 #include <random>
 
+#include "common/random_model.h"
 #include "common/test_util.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/error.h"
@@ -24,41 +25,6 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::ThrowsMessage;
 
-// A small but real model: the normalisation of S1 walking_1 in 6D and random GP parameters of
-// the right shapes (training is tested elsewhere; these tests pin the plumbing).
-PredictorModel MakeModel(std::uint64_t seed = 7) {
-  const std::vector<std::string> subjects = {"S1"};
-  MotionSet set;
-  set.motions.push_back(
-      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S1", "walking", 1})));
-  PredictorModel model;
-  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
-  model.window = WindowOptions{12, 50, 1};
-  GpConfig config;
-  config.num_inducing = 8;
-  model.params = GpParameters(config, model.norm.num_groups());
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  for (int g = 0; g < model.params.num_groups(); ++g) {
-    GpBlockView v = model.params.view(g);
-    for (int s = 0; s < config.num_inducing_sets(); ++s) {
-      v.Z(s) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
-                                            [&] { return normal(rng); });
-    }
-    v.W() = Eigen::MatrixXd::NullaryExpr(config.num_latents, config.output_size,
-                                         [&] { return 0.5 * normal(rng); });
-    v.m() = Eigen::MatrixXd::NullaryExpr(config.num_inducing, config.num_latents,
-                                         [&] { return normal(rng); });
-    v.rho_t().setConstant(-3.0);
-    v.rho_0() = -4.0;
-    for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
-  }
-  model.provenance.training_subjects = subjects;
-  model.provenance.training_files = {"S1/walking_1"};
-  model.provenance.command = "test";
-  return model;
-}
-
 Eigen::MatrixXd PastValues(int start) {
   const Motion m =
       DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S9", "walking", 1}));
@@ -66,7 +32,7 @@ Eigen::MatrixXd PastValues(int start) {
 }
 
 TEST(ModelFileTest, RoundTripIsBitIdentical) {
-  const PredictorModel model = MakeModel();
+  const PredictorModel model = testing::MakeRandomModel();
   const auto path = testing::ScratchDir() / "model.fsgp";
   SavePredictorModel(model, path);
   const PredictorModel loaded = LoadPredictorModel(path);
@@ -94,7 +60,7 @@ class ModelFileCorruptionTest : public ::testing::Test {
   void SetUp() override {
     dir_ = testing::ScratchDir();
     path_ = dir_ / "model.fsgp";
-    SavePredictorModel(MakeModel(), path_);
+    SavePredictorModel(testing::MakeRandomModel(), path_);
     bytes_ = ReadFile(path_);
   }
   // Writes bytes (optionally re-sealed with a fresh checksum) and returns the path.
@@ -153,7 +119,7 @@ TEST_F(ModelFileCorruptionTest, WrongSizes) {
 }
 
 TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
-  const MotionPredictor predictor(MakeModel());
+  const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(200));
   ASSERT_EQ(f.num_groups, 96);
   ASSERT_EQ(f.mean.rows(), 50);
@@ -166,7 +132,7 @@ TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
 }
 
 TEST(ForecastTest, SampleMomentsMatchTheForecast) {
-  const MotionPredictor predictor(MakeModel());
+  const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(300));
   const int N = 10000;
   for (const int g : {5, 60}) {
@@ -191,7 +157,7 @@ TEST(ForecastTest, SampleMomentsMatchTheForecast) {
 }
 
 TEST(ForecastTest, SampleFeaturesRefillPrunedFeaturesAndFollowTheSeed) {
-  const MotionPredictor predictor(MakeModel());
+  const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(300));
   const auto a = predictor.SampleFeatures(f, {3, SamplingMode::kCoherent, 5});
   const auto b = predictor.SampleFeatures(f, {3, SamplingMode::kCoherent, 5});
@@ -210,7 +176,7 @@ TEST(ForecastTest, SampleFeaturesRefillPrunedFeaturesAndFollowTheSeed) {
 }
 
 TEST(ForecastTest, SamplesKeepBoneLengthsAndPrunedConstants) {
-  const MotionPredictor predictor(MakeModel());
+  const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(120));
   const PositionTrajectories traj = predictor.SamplePositions(f, {5, SamplingMode::kCoherent, 1});
   const Skeleton& sk = H36mSkeleton();
@@ -224,7 +190,7 @@ TEST(ForecastTest, SamplesKeepBoneLengthsAndPrunedConstants) {
 }
 
 TEST(ForecastTest, OccupancyAgreesWithSampledPositions) {
-  const MotionPredictor predictor(MakeModel());
+  const MotionPredictor predictor(testing::MakeRandomModel());
   const Eigen::MatrixXd past = PastValues(400);
   const Forecast f = predictor.CalcForecast(past);
   const SamplingOptions options{64, SamplingMode::kCoherent, 11};
