@@ -8,11 +8,15 @@
 
 #include <random>
 
+#include "foresight/predictor/allocator.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/forecast.h"
 
 namespace foresight {
 namespace {
+
+// Allocate as the foresight program does (allocator.h), so the numbers are what users get.
+[[maybe_unused]] const bool kAllocatorConfigured = (ConfigureAllocatorForBatchWork(), true);
 
 const std::filesystem::path kDataRoot =
     std::filesystem::path(FORESIGHT_BENCH_SHARED_DIR) / "data" / "h3.6m";

@@ -12,11 +12,15 @@
 #include <random>
 #include <vector>
 
+#include "foresight/predictor/allocator.h"
 #include "foresight/predictor/gp.h"
 #include "foresight/predictor/train.h"
 
 namespace foresight {
 namespace {
+
+// Allocate as the foresight program does (allocator.h), so the numbers are what users get.
+[[maybe_unused]] const bool kAllocatorConfigured = (ConfigureAllocatorForBatchWork(), true);
 
 constexpr int kGroups = 96, kBatch = 2048, kIterations = 10;
 

@@ -7,10 +7,14 @@
 #include <random>
 #include <vector>
 
+#include "foresight/predictor/allocator.h"
 #include "foresight/predictor/metrics.h"
 
 namespace foresight {
 namespace {
+
+// Allocate as the foresight program does (allocator.h), so the numbers are what users get.
+[[maybe_unused]] const bool kAllocatorConfigured = (ConfigureAllocatorForBatchWork(), true);
 
 constexpr int kSamples = 1000;
 constexpr int kFrames = 50;

@@ -2,15 +2,16 @@
 // lives in <name>_command.{h,cc} with a Setup<Name>Command(CLI::App&) that binds its flags and
 // installs its callback. main() only wires them up and maps errors to exit codes:
 //   0 success, 1 unexpected failure, 2 bad input (InputError), CLI11's codes for bad flags.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 
-#include <CLI/CLI.hpp>
-
 #include "commands.h"
+#include "foresight/predictor/allocator.h"
 #include "foresight/predictor/error.h"
 
 int main(int argc, char** argv) {
+  foresight::ConfigureAllocatorForBatchWork();
   CLI::App app{
       "foresight: GP forecasts of human motion and speed-and-separation monitoring of a robot "
       "arm, in simulation.\nData: --data DIR, else $H36M_DIR, else ../shared/data/h3.6m."};

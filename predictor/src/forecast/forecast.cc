@@ -1,6 +1,7 @@
 // Implementation of foresight/predictor/forecast.h.
 #include "foresight/predictor/forecast.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -126,73 +127,102 @@ Forecast MotionPredictor::CalcForecastNormalized(
 
 namespace {
 
-// Draws of every group of one forecast, with the per-step standard deviations computed once:
-// sqrt(D) for the coherent sampler, the marginal sd for the independent one. Each draw is
-// y_t = mean_t + sum_l psi_tl xi_l + sd_t eps_t (coherent; L + F normals) or
-// y_t = mean_t + sd_t eps_t (independent; F normals).
-class GroupSampler {
+// Draws samples of every group of one forecast one step at a time, all N samples together.
+// A draw is y_t = mean_t + sum_l psi_tl xi_l + sd_t eps_t with sd = sqrt(D) (coherent), or
+// y_t = mean_t + sd_t eps_t with the marginal sd (independent). The generator first gives the
+// latents xi of every sample and group (coherent only; N x L per group, groups in order), then
+// per step the N step normals of group 0, group 1, ... A step's draws are one contiguous
+// (N x G) block that stays in cache while forward kinematics consumes it: materialising all
+// (N x F x G) draws first cost more in page faults than the sampling itself.
+class StepSampler {
  public:
-  GroupSampler(const Forecast& forecast, SamplingMode mode) : f_(forecast), mode_(mode) {
-    const int F = f_.num_steps, L = f_.num_latents;
-    sd_.resize(F, f_.num_groups);
-    for (int g = 0; g < f_.num_groups; ++g) {
+  StepSampler(const Forecast& forecast, const SamplingOptions& options)
+      : f_(forecast), options_(Validated(options)), rng_(options.seed) {
+    const int F = f_.num_steps, L = f_.num_latents, G = f_.num_groups;
+    sd_.resize(F, G);
+    for (int g = 0; g < G; ++g) {
       const auto P = f_.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
-      if (mode_ == SamplingMode::kCoherent) {
+      if (coherent()) {
         sd_.col(g) = f_.noise_var.col(g).cwiseSqrt();
       } else {
         sd_.col(g) = (P.rowwise().squaredNorm() + f_.noise_var.col(g)).cwiseSqrt();
       }
     }
-  }
-  // Writes group g's F values to out[0], out[stride], ...
-  void Draw(int g, NormalRng* rng, double* out, Eigen::Index stride) const {
-    const int F = f_.num_steps, L = f_.num_latents;
-    const double* mean = f_.mean.col(g).data();
-    const double* sd = sd_.col(g).data();
-    if (mode_ == SamplingMode::kCoherent) {
+    if (coherent()) {
       // All steps share the latent draw xi, which carries the temporal correlation (gp-model.md 3).
-      double xi[8];
-      FORESIGHT_DEMAND(L <= 8);
-      for (int l = 0; l < L; ++l) xi[l] = rng->Next();
-      const double* P = f_.psi.col(static_cast<Eigen::Index>(g) * L).data();
-      for (int t = 0; t < F; ++t) {
-        double v = mean[t];
-        for (int l = 0; l < L; ++l) v += P[static_cast<Eigen::Index>(l) * F + t] * xi[l];
-        out[t * stride] = v + sd[t] * rng->Next();
+      xi_.resize(options_.num_samples, static_cast<Eigen::Index>(L) * G);
+      rng_.Fill(xi_.data(), xi_.size());
+    }
+  }
+
+  // The draws of step t (0-based; steps must come in order 0, 1, ...): out (N x G).
+  void Draw(int t, Eigen::MatrixXd* out) {
+    FORESIGHT_DEMAND(t == next_step_ && t < f_.num_steps);
+    ++next_step_;
+    const int L = f_.num_latents, G = f_.num_groups;
+    out->resize(options_.num_samples, G);
+    rng_.Fill(out->data(), out->size());
+    for (int g = 0; g < G; ++g) {
+      auto y = out->col(g).array();
+      y = y * sd_(t, g) + f_.mean(t, g);
+      if (coherent()) {
+        // L axpys: a GEMV call per group and step costs more than the arithmetic (L = 3).
+        const Eigen::Index c = static_cast<Eigen::Index>(g) * L;
+        for (int l = 0; l < L; ++l) y += f_.psi(t, c + l) * xi_.col(c + l).array();
       }
-    } else {
-      for (int t = 0; t < F; ++t) out[t * stride] = mean[t] + sd[t] * rng->Next();
     }
   }
 
  private:
+  static SamplingOptions Validated(const SamplingOptions& options) {
+    std::string error;
+    FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
+    return options;
+  }
+  bool coherent() const { return options_.mode == SamplingMode::kCoherent; }
+
   const Forecast& f_;
-  SamplingMode mode_;
+  SamplingOptions options_;
+  NormalRng rng_;
   Eigen::MatrixXd sd_;  // (F x G)
+  Eigen::MatrixXd xi_;  // (N x L G) group g's latents in columns [gL, gL + L)
+  int next_step_ = 0;
 };
 
 }  // namespace
 
-void MotionPredictor::SampleGroup(const Forecast& forecast, int g, SamplingMode mode,
-                                  NormalRng* rng, Eigen::Ref<Eigen::VectorXd> out) {
-  FORESIGHT_THROW_UNLESS(g >= 0 && g < forecast.num_groups && out.size() == forecast.num_steps);
-  GroupSampler(forecast, mode).Draw(g, rng, out.data(), 1);
+Eigen::MatrixXd MotionPredictor::SampleGroup(const Forecast& forecast, int g,
+                                             const SamplingOptions& options) {
+  FORESIGHT_THROW_UNLESS(g >= 0 && g < forecast.num_groups, "group " + std::to_string(g));
+  StepSampler sampler(forecast, options);
+  Eigen::MatrixXd block(options.num_samples, forecast.num_steps), step;
+  for (int t = 0; t < forecast.num_steps; ++t) {
+    sampler.Draw(t, &step);
+    block.col(t) = step.col(g);
+  }
+  return block;
 }
 
 std::vector<Eigen::MatrixXd> MotionPredictor::SampleFeatures(const Forecast& forecast,
                                                              const SamplingOptions& options) const {
-  std::string error;
-  FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
   FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
-  const int G = forecast.num_groups, F = forecast.num_steps;
+  const int G = forecast.num_groups, F = forecast.num_steps, N = options.num_samples;
   const FeatureNormalization& norm = model_.norm;
-  NormalRng rng(options.seed);
-  const GroupSampler sampler(forecast, options.mode);
-  std::vector<Eigen::MatrixXd> samples(options.num_samples);
-  for (auto& sample : samples) {
-    sample = norm.feature_mean.replicate(1, F);
-    for (int g = 0; g < G; ++g) {
-      sampler.Draw(g, &rng, &sample(norm.active[g], 0), sample.rows());
+  StepSampler sampler(forecast, options);
+  std::vector<Eigen::MatrixXd> samples(N, norm.feature_mean.replicate(1, F));
+  Eigen::MatrixXd step;
+  for (int t = 0; t < F; ++t) {
+    sampler.Draw(t, &step);
+    // A few samples at a time: writing one value into each of N matrices in turn misses the
+    // TLB on every write once N is in the hundreds.
+    constexpr int kChunk = 32;
+    for (int first = 0; first < N; first += kChunk) {
+      const int last = std::min(N, first + kChunk);
+      for (int g = 0; g < G; ++g) {
+        const int row = norm.active[g];
+        const double* y = step.col(g).data();
+        for (int n = first; n < last; ++n) samples[n](row, t) = y[n];
+      }
     }
   }
   return samples;
@@ -216,42 +246,50 @@ namespace {
 
 // Structure-of-arrays forward kinematics over N samples at once: every rotation entry and
 // position coordinate of a joint is an array over samples, so each operation is a vector loop.
+// Static joints share their parent's rotation arrays and joints without children need no
+// rotation at all, which halves the work on the H3.6M skeleton.
 class BatchKinematics {
  public:
   BatchKinematics(Representation rep, int num_samples)
-      : rep_(rep), n_(num_samples), G_(kNumJoints), p_(kNumJoints), v_(6) {
-    for (auto& g : G_) {
-      for (auto& a : g) a.resize(n_);
-    }
-    for (auto& p : p_) {
-      for (auto& a : p) a.resize(n_);
-    }
-    for (auto& a : v_) a.resize(n_);
-    for (auto& a : c_) a.resize(n_);
-    is_static_.fill(false);
-    for (int j : StaticJoints()) is_static_[j] = true;
-  }
-
-  // Joint positions of every sample at one step. feature(f) returns the N values of feature f.
-  template <typename FeatureFn>
-  void Calc(const FeatureFn& feature) {
+      : rep_(rep), n_(num_samples), G_(kNumJoints), p_(kNumJoints) {
     const Skeleton& sk = H36mSkeleton();
-    // The root: p = 0, G = I (the protocol's FK).
+    std::array<bool, kNumJoints> is_static{}, has_child{};
+    for (int j : StaticJoints()) is_static[j] = true;
+    for (int j = 1; j < kNumJoints; ++j) has_child[sk.parent[j]] = true;
+    rotation_of_[0] = 0;
+    for (int j = 1; j < kNumJoints; ++j) {
+      decode_[j] = !is_static[j] && has_child[j];
+      // A joint whose rotation nobody reads may alias its parent's: it is never used.
+      rotation_of_[j] = decode_[j] ? j : rotation_of_[sk.parent[j]];
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (rotation_of_[j] == j) {
+        for (auto& a : G_[j]) a.resize(n_);
+      }
+      for (auto& a : p_[j]) a.resize(n_);
+    }
+    for (auto& a : r_) a.resize(n_);
+    for (auto& a : c_) a.resize(n_);
+    // The root: p = 0, R = I (the protocol's FK).
     for (int a = 0; a < 3; ++a) {
       p_[0][a].setZero();
       for (int b = 0; b < 3; ++b) G_[0][3 * a + b].setConstant(a == b ? 1.0 : 0.0);
     }
+  }
+
+  // Joint positions of every sample at one step. feature(f) returns a pointer to the N values
+  // of feature f, valid until Calc returns.
+  template <typename FeatureFn>
+  void Calc(const FeatureFn& feature) {
+    const Skeleton& sk = H36mSkeleton();
     for (int j = 1; j < kNumJoints; ++j) {
-      const int P = sk.parent[j];
-      const auto& GP = G_[P];
+      const auto& GP = G_[rotation_of_[sk.parent[j]]];
+      const auto& pP = p_[sk.parent[j]];
       const Eigen::Vector3d o = sk.p_PJ.col(j);
       for (int a = 0; a < 3; ++a) {
-        p_[j][a] = p_[P][a] + o(0) * GP[3 * a] + o(1) * GP[3 * a + 1] + o(2) * GP[3 * a + 2];
+        p_[j][a] = pP[a] + o(0) * GP[3 * a] + o(1) * GP[3 * a + 1] + o(2) * GP[3 * a + 2];
       }
-      if (is_static_[j]) {
-        G_[j] = GP;
-        continue;
-      }
+      if (!decode_[j]) continue;
       DecodeRotations(j, feature);  // R_PJ into r_ (row-major entries)
       for (int a = 0; a < 3; ++a) {
         for (int b = 0; b < 3; ++b) {
@@ -264,22 +302,25 @@ class BatchKinematics {
   const Eigen::ArrayXd& p(int joint, int axis) const { return p_[joint][axis]; }
 
  private:
+  using ConstArrayMap = Eigen::Map<const Eigen::ArrayXd>;
+
   template <typename FeatureFn>
   void DecodeRotations(int j, const FeatureFn& feature) {
     const int d = RepresentationSize(rep_);
-    for (int k = 0; k < d; ++k) feature((j - 1) * d + k, &v_[k]);
-    for (auto& a : r_) a.resize(n_);
     if (rep_ == Representation::kSixD) {
       // SixDToRotation, vectorised: b1 = c1/|c1|, b2 = normalise(c2 - (b1.c2) b1), b3 = b1 x b2.
+      const ConstArrayMap v0(feature((j - 1) * d), n_), v1(feature((j - 1) * d + 1), n_),
+          v2(feature((j - 1) * d + 2), n_), v3(feature((j - 1) * d + 3), n_),
+          v4(feature((j - 1) * d + 4), n_), v5(feature((j - 1) * d + 5), n_);
       auto &b1x = r_[0], &b1y = r_[3], &b1z = r_[6], &b2x = r_[1], &b2y = r_[4], &b2z = r_[7];
-      c_[0] = (v_[0].square() + v_[2].square() + v_[4].square()).rsqrt();
-      b1x = v_[0] * c_[0];
-      b1y = v_[2] * c_[0];
-      b1z = v_[4] * c_[0];
-      c_[1] = b1x * v_[1] + b1y * v_[3] + b1z * v_[5];
-      b2x = v_[1] - c_[1] * b1x;
-      b2y = v_[3] - c_[1] * b1y;
-      b2z = v_[5] - c_[1] * b1z;
+      c_[0] = (v0.square() + v2.square() + v4.square()).rsqrt();
+      b1x = v0 * c_[0];
+      b1y = v2 * c_[0];
+      b1z = v4 * c_[0];
+      c_[1] = b1x * v1 + b1y * v3 + b1z * v5;
+      b2x = v1 - c_[1] * b1x;
+      b2y = v3 - c_[1] * b1y;
+      b2z = v5 - c_[1] * b1z;
       c_[0] = (b2x.square() + b2y.square() + b2z.square()).rsqrt();
       b2x *= c_[0];
       b2y *= c_[0];
@@ -289,9 +330,11 @@ class BatchKinematics {
       r_[8] = b1x * b2y - b1y * b2x;
       return;
     }
+    std::array<const double*, 6> v{};
+    for (int k = 0; k < d; ++k) v[k] = feature((j - 1) * d + k);
     double values[6];
     for (int n = 0; n < n_; ++n) {
-      for (int k = 0; k < d; ++k) values[k] = v_[k](n);
+      for (int k = 0; k < d; ++k) values[k] = v[k][n];
       const Eigen::Matrix3d R = DecodeRotation(rep_, values);
       for (int a = 0; a < 3; ++a) {
         for (int b = 0; b < 3; ++b) r_[3 * a + b](n) = R(a, b);
@@ -303,10 +346,10 @@ class BatchKinematics {
   int n_;
   std::vector<std::array<Eigen::ArrayXd, 9>> G_;  // (32) R_HJ entries, row-major, over samples
   std::vector<std::array<Eigen::ArrayXd, 3>> p_;  // (32) p_HJ coordinates over samples
-  std::vector<Eigen::ArrayXd> v_;                 // (d) the joint's feature values
   std::array<Eigen::ArrayXd, 9> r_;               // R_PJ entries of the joint being decoded
   std::array<Eigen::ArrayXd, 2> c_;               // scratch
-  std::array<bool, kNumJoints> is_static_;
+  std::array<bool, kNumJoints> decode_{};         // whether joint j's rotation is computed
+  std::array<int, kNumJoints> rotation_of_{};     // the joint whose G_ holds R_HJ of joint j
 };
 
 }  // namespace
@@ -314,19 +357,13 @@ class BatchKinematics {
 Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
                                          const Eigen::Ref<const Eigen::VectorXd>& last_values,
                                          const SamplingOptions& options) const {
-  std::string error;
-  FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
   FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
   const FeatureNormalization& norm = model_.norm;
   const int G = forecast.num_groups, F = forecast.num_steps, N = options.num_samples;
 
-  // Draws in SampleFeatures' order (sample n, then group g), stored per group as (N x F).
-  std::vector<Eigen::MatrixXd> draws(G, Eigen::MatrixXd(N, F));
-  NormalRng rng(options.seed);
-  const GroupSampler sampler(forecast, options.mode);
-  for (int n = 0; n < N; ++n) {
-    for (int g = 0; g < G; ++g) sampler.Draw(g, &rng, &draws[g](n, 0), N);
-  }
+  // The same draws as SampleFeatures(forecast, options), one step at a time.
+  StepSampler sampler(forecast, options);
+  Eigen::MatrixXd draws;  // (N x G) of the current step
   std::vector<int> group_of(norm.num_features(), -1);
   for (int g = 0; g < G; ++g) group_of[norm.active[g]] = g;
 
@@ -336,15 +373,16 @@ Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
   occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
   occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
   BatchKinematics fk(norm.representation, N);
+  std::vector<Eigen::ArrayXd> constants(norm.num_features());  // the pruned features' values
+  for (int f = 0; f < norm.num_features(); ++f) {
+    if (group_of[f] < 0) constants[f].setConstant(N, norm.feature_mean(f));
+  }
   std::array<Eigen::ArrayXd, 3> centred;
   for (int t = 0; t < F; ++t) {
-    fk.Calc([&](int f, Eigen::ArrayXd* out) {
+    sampler.Draw(t, &draws);
+    fk.Calc([&](int f) {
       const int g = group_of[f];
-      if (g >= 0) {
-        *out = draws[g].col(t).array();
-      } else {
-        out->setConstant(norm.feature_mean(f));
-      }
+      return g >= 0 ? draws.col(g).data() : constants[f].data();
     });
     for (int j = 0; j < kNumJoints; ++j) {
       // Two passes (mean, then centred products): the hips barely move, and sums of squares

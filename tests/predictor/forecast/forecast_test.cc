@@ -137,9 +137,9 @@ TEST(ForecastTest, SampleMomentsMatchTheForecast) {
   const int N = 10000;
   for (const int g : {5, 60}) {
     for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
-      NormalRng rng(3);
-      Eigen::MatrixXd Y(f.num_steps, N);
-      for (int n = 0; n < N; ++n) MotionPredictor::SampleGroup(f, g, mode, &rng, Y.col(n));
+      const Eigen::MatrixXd Y = MotionPredictor::SampleGroup(f, g, {N, mode, 3}).transpose();
+      ASSERT_EQ(Y.rows(), f.num_steps);
+      ASSERT_EQ(Y.cols(), N);
       const Eigen::VectorXd mean = Y.rowwise().mean();
       const Eigen::MatrixXd centred = Y.colwise() - mean;
       const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);

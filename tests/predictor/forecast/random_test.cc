@@ -1,5 +1,5 @@
 // Tests predictor/src/forecast/random.cc: the ziggurat draws are standard normal (moments, the
-// CDF at several points, the tails beyond the ziggurat's edge R = 3.44) and follow the seed.
+// CDF at several points, the tails beyond the ziggurat's edge R = 3.65) and follow the seed.
 #include "foresight/predictor/random.h"
 
 #include <gtest/gtest.h>
@@ -12,14 +12,23 @@ namespace {
 
 double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
-TEST(NormalRngTest, MomentsAndCdfMatchTheStandardNormal) {
+// Next() and Fill() take different paths to their bits; both must be standard normal.
+class NormalRngDistributionTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(NormalRngDistributionTest, MomentsAndCdfMatchTheStandardNormal) {
   NormalRng rng(42);
   const int n = 2'000'000;
-  const std::vector<double> points = {-3.6, -2.5, -1.0, -0.3, 0.0, 0.7, 1.5, 3.0, 3.6};
+  std::vector<double> draws(n);
+  if (GetParam()) {
+    rng.Fill(draws.data(), 1000);  // a short call and an odd-sized one: block and lane edges
+    rng.Fill(draws.data() + 1000, n - 1000);
+  } else {
+    for (double& z : draws) z = rng.Next();
+  }
+  const std::vector<double> points = {-4.0, -3.8, -3.6, -2.5, -1.0, -0.3, 0.0, 0.7, 1.5, 3.0, 3.6, 3.8, 4.0};
   std::vector<long> below(points.size(), 0);
   double sum = 0, sum2 = 0, sum3 = 0, sum4 = 0;
-  for (int i = 0; i < n; ++i) {
-    const double z = rng.Next();
+  for (const double z : draws) {
     sum += z;
     sum2 += z * z;
     sum3 += z * z * z;
@@ -38,6 +47,9 @@ TEST(NormalRngTest, MomentsAndCdfMatchTheStandardNormal) {
   }
 }
 
+INSTANTIATE_TEST_SUITE_P(NextAndFill, NormalRngDistributionTest, ::testing::Bool(),
+                         [](const auto& info) { return info.param ? "Fill" : "Next"; });
+
 TEST(NormalRngTest, SameSeedSameStreamOtherSeedOtherStream) {
   NormalRng a(7), b(7), c(8);
   int equal_ac = 0;
@@ -47,6 +59,24 @@ TEST(NormalRngTest, SameSeedSameStreamOtherSeedOtherStream) {
     equal_ac += x == c.Next();
   }
   EXPECT_EQ(equal_ac, 0);
+}
+
+TEST(NormalRngTest, FillFollowsTheSeedAndLeavesNoGaps) {
+  NormalRng a(9), b(9), c(10);
+  std::vector<double> x(1003, NAN), y(1003, NAN), z(1003, NAN);
+  a.Fill(x.data(), 1003);
+  b.Fill(y.data(), 1003);
+  c.Fill(z.data(), 1003);
+  int equal_xz = 0;
+  for (int i = 0; i < 1003; ++i) {
+    ASSERT_TRUE(std::isfinite(x[i])) << "draw " << i;
+    ASSERT_EQ(x[i], y[i]) << "draw " << i;
+    equal_xz += x[i] == z[i];
+  }
+  EXPECT_EQ(equal_xz, 0);
+  // The vector lanes are not the scalar stream: the first draws of Fill and Next differ.
+  NormalRng d(9);
+  EXPECT_NE(x[0], d.Next());
 }
 
 TEST(Xoshiro256Test, OpenUnitIsStrictlyInside) {

@@ -90,12 +90,13 @@ class MotionPredictor {
   /// Forecast from normalised group inputs (G x H), as the test windows hold them.
   Forecast CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input) const;
 
-  /// One draw of group g's F future values (representation units) into out (F), using rng.
-  static void SampleGroup(const Forecast& forecast, int g, SamplingMode mode, NormalRng* rng,
-                          Eigen::Ref<Eigen::VectorXd> out);
+  /// N draws of group g's F future values (representation units): (N x F), row n a draw.
+  /// @throws std::invalid_argument if g is out of range or the options are invalid.
+  static Eigen::MatrixXd SampleGroup(const Forecast& forecast, int g,
+                                     const SamplingOptions& options);
   /// Draws feature trajectories: (N) x (D x F), pruned features refilled with their constants.
-  /// Sample n, group g uses the n-th draw of one generator seeded with options.seed, groups in
-  /// order, so a seed fixes every sample.
+  /// One generator seeded with options.seed draws all N samples of group 0, then of group 1, and
+  /// so on, so a seed fixes every sample (but the first n of N samples differ from N = n).
   std::vector<Eigen::MatrixXd> SampleFeatures(const Forecast& forecast,
                                               const SamplingOptions& options) const;
   /// Joint positions of sampled futures (through DecodeJointRotations and FK).
@@ -103,7 +104,7 @@ class MotionPredictor {
                                        const SamplingOptions& options) const;
   /// Mean and covariance of sampled positions per joint and step; step 0 is the FK of
   /// last_values (99, the last observed archive frame). The samples are those of
-  /// SamplePositions(forecast, options); the work is vectorised over samples (~5 ms for 200).
+  /// SamplePositions(forecast, options); the work is vectorised over samples.
   Occupancy CalcOccupancy(const Forecast& forecast,
                           const Eigen::Ref<const Eigen::VectorXd>& last_values,
                           const SamplingOptions& options) const;

@@ -2,11 +2,12 @@
 //
 // std::normal_distribution costs ~30 ns a draw, and an occupancy needs about a million of them
 // (200 samples x 96 groups x 53 draws). NormalRng uses xoshiro256++ (Blackman and Vigna, 2018)
-// seeded through splitmix64, and Marsaglia and Tsang's ziggurat (2000) with 128 layers in
+// seeded through splitmix64, and Marsaglia and Tsang's ziggurat (2000) with 256 layers in
 // Doornik's formulation (2005): a few ns a draw, the same stream for a seed on every machine.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 namespace foresight {
@@ -37,12 +38,20 @@ class Xoshiro256 {
 /// Standard normal draws by the ziggurat method.
 class NormalRng {
  public:
-  explicit NormalRng(std::uint64_t seed) : bits_(seed) {}
+  explicit NormalRng(std::uint64_t seed);
   double Next();
+  /// Fills out[0..n) with draws, about 1 ns each. The first try of every draw takes its bits
+  /// from kLanes interleaved xoshiro256++ streams, which the compiler vectorises; the ~1 % of
+  /// draws the ziggurat rejects at first continue from the scalar stream. So the values differ
+  /// from n calls of Next(), but a seed still fixes them.
+  void Fill(double* out, std::ptrdiff_t n);
 
  private:
+  static constexpr int kLanes = 4;
   double Tail(bool negative);
+  double Retry(std::uint64_t first_bits);  // the rest of the ziggurat after a failed first try
   Xoshiro256 bits_;
+  std::array<std::array<std::uint64_t, kLanes>, 4> lanes_{};  // lanes_[word][lane]
 };
 
 }  // namespace foresight
