@@ -3,8 +3,9 @@
 
 P1: kde_nll.png (KDE NLL vs horizon, 16 and 14 joints), crps.png (CRPS vs horizon),
 coverage.png (coverage at 50/80/95 % with the nominal lines), ade.png (best-of-K ADE/FDE of the
-methods at 1 s and 2 s). P2: mae.png (MAE vs horizon, ours against the baselines and the
-published rows). Uses only python3 and Debian's python3-matplotlib.
+methods at 1 s and 2 s), skeletons.png (from DIR/skeleton_strip.json: ground truth solid and the
+sampled futures translucent at 0.4 / 1 / 2 s, like the paper's sample figure). P2: mae.png (MAE
+vs horizon, ours against the baselines and the published rows). Uses only python3 and Debian's python3-matplotlib.
 
 Usage: /usr/bin/python3 scripts/plot_eval.py DIR
 """
@@ -130,6 +131,66 @@ def plot_p2(m, out):
     save(fig, os.path.join(out, "mae.png"))
 
 
+# Parents of the 32 H3.6M joints (predictor/src/motion/skeleton.cc).
+H36M_PARENT = [-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 12, 16, 17, 18, 19, 20, 19, 22,
+               12, 24, 25, 26, 27, 28, 27, 30]
+
+
+def skeleton_bones(joints):
+    """Bones between the kept joints (indices into `joints`; -1 = the root at the origin)."""
+    index = {j: i for i, j in enumerate(joints)}
+    bones = []
+    for i, j in enumerate(joints):
+        p = H36M_PARENT[j]
+        while p > 0 and p not in index:
+            p = H36M_PARENT[p]
+        bones.append((index.get(p, -1) if p > 0 else -1, i))
+    return bones
+
+
+def plot_skeletons(strip, path):
+    """Side view (forward = the main horizontal direction of the feet's motion, +y up)."""
+    import numpy as np
+
+    joints = strip["joints"]
+    truth = np.array([s["truth"] for s in strip["steps"]])  # F x J x 3
+    samples = np.array(strip["samples"])  # N x F x J x 3
+    feet = [i for i, n in enumerate(strip["joint_names"]) if "Foot" in n or "Toe" in n]
+    horizontal = truth[:, feet][:, :, [0, 2]].reshape(-1, 2)
+    horizontal = horizontal - horizontal.mean(axis=0)
+    forward = np.linalg.svd(horizontal, full_matrices=False)[2][0]
+
+    def project(p):  # (..., 3) -> (..., 2): forward, up
+        return np.stack([p[..., 0] * forward[0] + p[..., 2] * forward[1], p[..., 1]], axis=-1)
+
+    bones = skeleton_bones(joints)
+    fps = strip["fps"]
+    seq = strip["sequence"]
+    horizons = [0.4, 1.0, 2.0]
+    fig, axes = plt.subplots(1, len(horizons), figsize=(3.2 * len(horizons), 4.0), sharey=True)
+    for ax, h in zip(axes, horizons):
+        k = int(round(h * fps))
+        for n in range(samples.shape[0]):
+            q = project(samples[n, k - 1])
+            for a, b in bones:
+                pa = q[a] if a >= 0 else np.zeros(2)
+                ax.plot([pa[0], q[b][0]], [pa[1], q[b][1]], color="C0", alpha=0.08, lw=1)
+        q = project(truth[k - 1])
+        for a, b in bones:
+            pa = q[a] if a >= 0 else np.zeros(2)
+            ax.plot([pa[0], q[b][0]], [pa[1], q[b][1]], color="k", lw=2)
+        ax.set_title(f"{h:.1f} s")
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.9, 0.9)
+        ax.set_xlabel("forward [m]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("up [m] (root frame)")
+    fig.suptitle(f"{seq['subject']} {seq['action']} {seq['subaction']}, frame {strip['frame']}: "
+                 f"truth (black) and {samples.shape[0]} {strip['sampling']} samples (blue)",
+                 fontsize=9)
+    save(fig, path)
+
+
 def main():
     if len(sys.argv) != 2:
         print(__doc__)
@@ -139,6 +200,10 @@ def main():
         m = json.load(f)
     if m["configuration"]["protocol"] == "p1":
         plot_p1(m, out)
+        strip = os.path.join(out, "skeleton_strip.json")
+        if os.path.exists(strip):
+            with open(strip) as f:
+                plot_skeletons(json.load(f), os.path.join(out, "skeletons.png"))
     else:
         plot_p2(m, out)
     return 0

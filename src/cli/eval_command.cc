@@ -13,6 +13,7 @@
 #include "foresight/predictor/file_util.h"
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/model_file.h"
+#include "window_forecast.h"
 
 namespace foresight::cli {
 
@@ -68,6 +69,26 @@ void MakePlots(const std::filesystem::path& out) {
   const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + out.string() + "'";
   if (std::system(cmd.c_str()) != 0) {
     std::printf("plots: %s failed; metrics.json and report.md are written\n", cmd.c_str());
+  }
+}
+
+// The window behind the paper-style figure of sampled skeletons (plot_eval.py skeletons.png):
+// S9 walking, 50 coherent samples, in the same predict JSON as `foresight predict --json`.
+void WriteSkeletonStrip(const MotionPredictor& predictor, const std::filesystem::path& root,
+                        const EvalCommandOptions& o, const std::filesystem::path& out) {
+  WindowForecastRequest request;
+  request.id = SequenceId{"S9", "walking", 1};
+  request.frame = 300;
+  request.samples = 50;
+  request.seed = o.seed;
+  try {
+    const Motion motion = DownsampleTo25Hz(ReadMotion(root, request.id));
+    const nlohmann::json strip = MakeWindowForecastJson(predictor, motion, request, o.model);
+    WriteFileAtomically(out / "skeleton_strip.json", strip.dump() + "\n");
+    std::printf("wrote %s (%s frame %d, 50 samples)\n", (out / "skeleton_strip.json").c_str(),
+                request.id.ToString().c_str(), request.frame);
+  } catch (const InputError& e) {
+    std::printf("skeleton figure skipped: %s\n", e.what());
   }
 }
 
@@ -202,6 +223,7 @@ void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line
   WriteFileAtomically(out / "metrics.json", json);
   WriteFileAtomically(out / "report.md", md);
   std::printf("wrote %s and %s\n", (out / "metrics.json").c_str(), (out / "report.md").c_str());
+  if (protocol == Protocol::kP1) WriteSkeletonStrip(*predictor, root, o, out);
   if (!o.no_plots) MakePlots(out);
 }
 

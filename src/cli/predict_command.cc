@@ -14,6 +14,7 @@
 #include "foresight/predictor/kinematics.h"
 #include "foresight/predictor/model_file.h"
 #include "foresight/predictor/skeleton.h"
+#include "window_forecast.h"
 
 namespace foresight::cli {
 
@@ -33,113 +34,46 @@ struct PredictCommandOptions {
   bool json = false;
 };
 
-nlohmann::json Vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
-nlohmann::json Mat3(const Eigen::Matrix3d& m) {
-  return {Vec3(m.row(0)), Vec3(m.row(1)), Vec3(m.row(2))};
-}
-
 void RunPredictCommand(const PredictCommandOptions& o) {
-  const PredictorModel model_data = LoadPredictorModel(o.model);
-  const MotionPredictor predictor(model_data);
-  const int H = predictor.num_input_frames(), F = predictor.num_output_frames();
-  const auto root = ResolveDataRoot(o.data);
+  const MotionPredictor predictor(LoadPredictorModel(o.model));
   const SequenceId id{o.subject, o.action, o.subaction};
-  const Motion motion = DownsampleTo25Hz(ReadMotion(root, id));
-  const int T = motion.num_frames();
-  const int frame = o.frame < 0 ? H - 1 : o.frame;
-  if (frame < H - 1 || frame + F >= T) {
-    throw InputError("--frame " + std::to_string(frame) + " is out of range for " + id.ToString() +
-                     ": it needs " + std::to_string(H) + " observed frames up to it and " +
-                     std::to_string(F) + " after it; valid: " + std::to_string(H - 1) + " .. " +
-                     std::to_string(T - F - 1) + " (25 Hz frames)");
-  }
-  const Eigen::MatrixXd past = motion.values.middleCols(frame - H + 1, H);
-  const Forecast forecast = predictor.CalcForecast(past);
-  SamplingOptions sampling{std::max(o.stat_samples, o.samples), StringToSamplingMode(o.sampling),
-                           o.seed};
-  const Occupancy occ = predictor.CalcOccupancy(forecast, past.col(H - 1), sampling);
-  PositionTrajectories traj;
-  if (o.samples > 0) {
-    // The first o.samples draws of the same stream as the statistics above.
-    sampling.num_samples = o.samples;
-    traj = predictor.SamplePositions(forecast, sampling);
-  }
-  const Skeleton& skeleton = H36mSkeleton();
-  const auto kept = KeptJoints();
-
-  nlohmann::json out;
-  out["model"] = o.model;
-  out["sequence"] = {{"subject", id.subject}, {"action", id.action}, {"subaction", id.subaction}};
-  out["frame"] = frame;
-  out["fps"] = kProtocolFps;
-  out["num_input_frames"] = H;
-  out["num_steps"] = F;
-  out["representation"] = RepresentationToString(model_data.norm.representation);
-  out["sampling"] = o.sampling;
-  out["stat_samples"] = std::max(o.stat_samples, o.samples);
-  out["seed"] = o.seed;
-  out["frame_note"] =
-      "positions p_HJ [m] in the root frame H, archive axes (+y up), root rotation identity";
-  out["joints"] = std::vector<int>(kept.begin(), kept.end());
-  std::vector<std::string> names;
-  for (int j : kept) names.push_back(skeleton.name[j]);
-  out["joint_names"] = names;
-  nlohmann::json steps = nlohmann::json::array();
-  double err_sum_1s = 0.0;
-  for (int k = 1; k <= F; ++k) {
-    const Eigen::Matrix3Xd truth =
-        CalcJointPositionsFromArchiveFrame(skeleton, motion.values.col(frame + k));
-    nlohmann::json step;
-    step["k"] = k;
-    step["t"] = k / kProtocolFps;
-    nlohmann::json t_json = nlohmann::json::array(), m_json = nlohmann::json::array(),
-                   c_json = nlohmann::json::array(), r_json = nlohmann::json::array();
-    for (int j : kept) {
-      t_json.push_back(Vec3(truth.col(j)));
-      m_json.push_back(Vec3(occ.mean_p_HJ[k].col(j)));
-      c_json.push_back(Mat3(occ.cov_p_HJ[k][j]));
-      r_json.push_back(occ.CalcRadius95(k, j));
-      if (k == std::min(F, 25)) err_sum_1s += (truth.col(j) - occ.mean_p_HJ[k].col(j)).norm();
-    }
-    step["truth"] = t_json;
-    step["mean"] = m_json;
-    step["cov"] = c_json;
-    step["radius95"] = r_json;
-    steps.push_back(step);
-  }
-  out["steps"] = steps;
-  if (o.samples > 0) {
-    nlohmann::json samples = nlohmann::json::array();
-    for (const auto& s : traj.p_HJ) {
-      nlohmann::json frames = nlohmann::json::array();
-      for (const auto& p : s) {
-        nlohmann::json joints = nlohmann::json::array();
-        for (int j : kept) joints.push_back(Vec3(p.col(j)));
-        frames.push_back(joints);
-      }
-      samples.push_back(frames);
-    }
-    out["samples"] = samples;
-  }
+  const Motion motion = DownsampleTo25Hz(ReadMotion(ResolveDataRoot(o.data), id));
+  WindowForecastRequest request;
+  request.id = id;
+  request.frame = o.frame;
+  request.samples = o.samples;
+  request.stat_samples = o.stat_samples;
+  request.sampling = StringToSamplingMode(o.sampling);
+  request.seed = o.seed;
+  const nlohmann::json out = MakeWindowForecastJson(predictor, motion, request, o.model);
   if (o.json) {
     std::printf("%s\n", out.dump().c_str());
     return;
   }
+  const int H = out["num_input_frames"], F = out["num_steps"];
   std::printf("%s frame %d (25 Hz): forecast of %d steps (%.2f s) from %d observed frames\n",
-              id.ToString().c_str(), frame, F, F / kProtocolFps, H);
+              id.ToString().c_str(), out["frame"].get<int>(), F, F / kProtocolFps, H);
   std::printf("%-16s %8s %10s %10s\n", "joint", "t [s]", "error [m]", "r95 [m]");
+  const auto error = [&](int k, int j) {
+    const nlohmann::json& step = out["steps"][k - 1];
+    Eigen::Vector3d d;
+    for (int c = 0; c < 3; ++c)
+      d[c] = step["truth"][j][c].get<double>() - step["mean"][j][c].get<double>();
+    return d.norm();
+  };
+  const int num_joints = static_cast<int>(out["joints"].size());
   for (int k : {10, 25, 50}) {
     if (k > F) continue;
-    const Eigen::Matrix3Xd truth =
-        CalcJointPositionsFromArchiveFrame(skeleton, motion.values.col(frame + k));
-    for (int j : kept) {
-      std::printf("%-16s %8.2f %10.4f %10.4f\n", skeleton.name[j].c_str(), k / kProtocolFps,
-                  (truth.col(j) - occ.mean_p_HJ[k].col(j)).norm(), occ.CalcRadius95(k, j));
+    for (int j = 0; j < num_joints; ++j) {
+      std::printf("%-16s %8.2f %10.4f %10.4f\n", out["joint_names"][j].get<std::string>().c_str(),
+                  k / kProtocolFps, error(k, j), out["steps"][k - 1]["radius95"][j].get<double>());
     }
   }
-  std::printf("mean position error at %.2f s over the 16 kept joints: %.4f m\n",
-              std::min(F, 25) / kProtocolFps, err_sum_1s / kept.size());
+  const int k1 = std::min(F, 25);
+  double sum = 0.0;
+  for (int j = 0; j < num_joints; ++j) sum += error(k1, j);
+  std::printf("mean position error at %.2f s over the %d kept joints: %.4f m\n", k1 / kProtocolFps,
+              num_joints, sum / num_joints);
 }
 
 }  // namespace

@@ -120,7 +120,21 @@ foresight_cli_test(cli_info_model RC 0 CMD info --model ${_default_model}
 foresight_cli_test(cli_predict_json RC 0
   CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 100
       --samples 2 --stat-samples 50 --json
-  EXPECT "\"num_steps\":50" "\"joint_names\":" "\"radius95\":" "\"samples\":")
+  EXPECT "\"num_steps\":50" "\"joint_names\":" "\"truth\":" "\"radius95\":" "\"samples\":")
+foresight_cli_test(cli_predict_text RC 0
+  CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 300
+      --stat-samples 100
+  EXPECT "S9/walking_1 frame 300 \\(25 Hz\\): forecast of 50 steps \\(2.00 s\\) from 12"
+         "RightHand +2.00 "
+         "mean position error at 1.00 s over the 16 kept joints: 0\\.0[0-9]+ m")
+# A quick P1 evaluation of the default model: every output but the plots, and the window of the
+# skeleton figure.
+foresight_cli_test(cli_eval_p1_quick RC 0
+  CMD eval --model ${_default_model} --protocol p1 --max-windows 6 --samples 40
+      --latency-repeats 10 --no-plots --out ${_scratch}/eval_p1
+  EXPECT "protocol p1 on S9, S11: 2137 windows selected \\(evaluating the first 6\\)"
+         "P1 done in .* over 6 windows" "wrote .*eval_p1/metrics.json and .*eval_p1/report.md"
+         "wrote .*eval_p1/skeleton_strip.json \\(S9/walking_1 frame 300, 50 samples\\)")
 foresight_cli_test(cli_predict_frame_out_of_range RC 2
   CMD predict --model ${_default_model} --frame 100000
   EXPECT "error: --frame 100000 is out of range for S9/walking_1")

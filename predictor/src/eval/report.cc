@@ -333,7 +333,9 @@ std::string P1ResultToMarkdown(const P1Result& result, const EvaluationRunInfo& 
         "depend on the temporal correlation of each trajectory.\n"
      << "- Baselines draw one sample: no KDE NLL or coverage; their CRPS is the absolute error.\n"
      << "\n## Plots\n\n![KDE NLL](kde_nll.png) ![CRPS](crps.png) ![coverage](coverage.png) "
-        "![ADE](ade.png)\n";
+        "![ADE](ade.png)\n\n"
+        "S9 walking, frame 300, 50 coherent samples (skeleton_strip.json): "
+        "![skeletons](skeletons.png)\n";
   return md.str();
 }
 
