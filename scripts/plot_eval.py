@@ -22,6 +22,7 @@ FPS = 25.0
 STYLE = {
     "gp_coherent": dict(color="C0", ls="-"),
     "gp_independent": dict(color="C1", ls="--"),
+    "gp_mean": dict(color="C4", ls=(0, (5, 1, 1, 1))),
     "zero_velocity": dict(color="C2", ls="-."),
     "constant_velocity": dict(color="C3", ls=":"),
 }

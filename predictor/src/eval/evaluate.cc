@@ -114,6 +114,36 @@ SelectionInfo MakeSelectionInfo(const MotionSet& test_set, const TestWindowSelec
   return info;
 }
 
+// The preconditions both protocols share.
+void CheckEvaluationInputs(const ForecasterList& methods, const TestWindowSelection& selection,
+                           const EvaluationOptions& options) {
+  std::string problem;
+  FORESIGHT_THROW_UNLESS(options.IsValid(&problem), problem);
+  FORESIGHT_THROW_UNLESS(!methods.empty(), "no methods");
+  FORESIGHT_THROW_UNLESS(selection.num_windows() > 0, "the selection has no windows");
+}
+
+// Each method's identity beside its finalised accumulator.
+template <typename Summary, typename Accumulator>
+ProtocolResult<Summary> CollectResults(const ForecasterList& methods,
+                                       const std::vector<int>& num_samples,
+                                       const std::vector<Accumulator>& totals,
+                                       SelectionInfo selection, Clock::time_point start) {
+  ProtocolResult<Summary> result;
+  result.selection = std::move(selection);
+  for (std::size_t m = 0; m < methods.size(); ++m) {
+    MethodResult<Summary> r;
+    r.name = methods[m]->name();
+    r.description = methods[m]->description();
+    r.deterministic = methods[m]->deterministic();
+    r.num_samples = num_samples[m];
+    r.summary = totals[m].Finalize();
+    result.methods.push_back(std::move(r));
+  }
+  result.wall_seconds = SecondsSince(start);
+  return result;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -327,10 +357,7 @@ Eigen::VectorXd CalcP2WindowError(const Eigen::Ref<const Eigen::MatrixXd>& truth
 
 P1Result EvaluateP1(const ForecasterList& methods, const MotionSet& test_set,
                     const TestWindowSelection& selection, const EvaluationOptions& options) {
-  std::string problem;
-  FORESIGHT_THROW_UNLESS(options.IsValid(&problem), problem);
-  FORESIGHT_THROW_UNLESS(!methods.empty(), "no methods");
-  FORESIGHT_THROW_UNLESS(selection.num_windows() > 0, "the selection has no windows");
+  CheckEvaluationInputs(methods, selection, options);
   const Clock::time_point start = Clock::now();
   const WindowOptions shape = selection.window;
   const int H = shape.num_input_frames, F = shape.num_output_frames;
@@ -394,19 +421,8 @@ P1Result EvaluateP1(const ForecasterList& methods, const MotionSet& test_set,
         for (int m = 0; m < M; ++m) totals[m].Merge(state[m]);
       });
 
-  P1Result result;
-  result.selection = MakeSelectionInfo(test_set, selection, W);
-  for (int m = 0; m < M; ++m) {
-    P1MethodResult r;
-    r.name = methods[m]->name();
-    r.description = methods[m]->description();
-    r.deterministic = methods[m]->deterministic();
-    r.num_samples = num_samples[m];
-    r.summary = totals[m].Finalize();
-    result.methods.push_back(std::move(r));
-  }
-  result.wall_seconds = SecondsSince(start);
-  return result;
+  return CollectResults<ProbabilisticMetricsSummary>(
+      methods, num_samples, totals, MakeSelectionInfo(test_set, selection, W), start);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -414,10 +430,7 @@ P1Result EvaluateP1(const ForecasterList& methods, const MotionSet& test_set,
 
 P2Result EvaluateP2(const ForecasterList& methods, const MotionSet& test_set,
                     const TestWindowSelection& selection, const EvaluationOptions& options) {
-  std::string problem;
-  FORESIGHT_THROW_UNLESS(options.IsValid(&problem), problem);
-  FORESIGHT_THROW_UNLESS(!methods.empty(), "no methods");
-  FORESIGHT_THROW_UNLESS(selection.num_windows() > 0, "the selection has no windows");
+  CheckEvaluationInputs(methods, selection, options);
   const Clock::time_point start = Clock::now();
   const WindowOptions shape = selection.window;
   const int H = shape.num_input_frames, F = shape.num_output_frames;
@@ -472,19 +485,11 @@ P2Result EvaluateP2(const ForecasterList& methods, const MotionSet& test_set,
         for (int m = 0; m < M; ++m) totals[m].Merge(state[m]);
       });
 
-  P2Result result;
-  result.selection = MakeSelectionInfo(test_set, selection, W);
-  for (int m = 0; m < M; ++m) {
-    P2MethodResult r;
-    r.name = methods[m]->name();
-    r.description = methods[m]->description();
-    r.deterministic = methods[m]->deterministic();
-    r.num_samples = methods[m]->deterministic() ? 1 : options.num_samples;
-    r.summary = totals[m].Finalize();
-    result.methods.push_back(std::move(r));
-  }
-  result.wall_seconds = SecondsSince(start);
-  return result;
+  std::vector<int> num_samples(M);
+  for (int m = 0; m < M; ++m)
+    num_samples[m] = methods[m]->deterministic() ? 1 : options.num_samples;
+  return CollectResults<MeanAngleErrorSummary>(methods, num_samples, totals,
+                                               MakeSelectionInfo(test_set, selection, W), start);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -177,33 +177,28 @@ struct SelectionInfo {
   int stride = 0;  ///< P1 only
 };
 
-struct P1MethodResult {
+/// One method's results under a protocol; Summary is the protocol's metric summary.
+template <typename Summary>
+struct MethodResult {
   std::string name;
   std::string description;
   bool deterministic = false;
   int num_samples = 0;  ///< N drawn per window
-  ProbabilisticMetricsSummary summary;
+  Summary summary;
 };
 
-struct P1Result {
+/// Every method's results under a protocol, with the windows they were computed on.
+template <typename Summary>
+struct ProtocolResult {
   SelectionInfo selection;
-  std::vector<P1MethodResult> methods;
+  std::vector<MethodResult<Summary>> methods;
   double wall_seconds = 0.0;
 };
 
-struct P2MethodResult {
-  std::string name;
-  std::string description;
-  bool deterministic = false;
-  int num_samples = 0;
-  MeanAngleErrorSummary summary;
-};
-
-struct P2Result {
-  SelectionInfo selection;
-  std::vector<P2MethodResult> methods;
-  double wall_seconds = 0.0;
-};
+using P1MethodResult = MethodResult<ProbabilisticMetricsSummary>;
+using P1Result = ProtocolResult<ProbabilisticMetricsSummary>;
+using P2MethodResult = MethodResult<MeanAngleErrorSummary>;
+using P2Result = ProtocolResult<MeanAngleErrorSummary>;
 
 /// P1 over the windows of selection (SelectP1TestWindows of test_set) for every method:
 /// positions of the 16 kept joints through FK for the samples and the truth, then every metric
