@@ -80,6 +80,22 @@ int CholeskyInPlace(Eigen::Ref<MatrixXd> A, Eigen::Ref<MatrixXd> scratch, double
   return -1;
 }
 
+// CholeskyInPlace with the config's retries, counted in *status; on failure *status says which
+// latent's which matrix (`what`) could not be factorised, and false is returned.
+bool FactorizeOrReport(Eigen::Ref<MatrixXd> A, Eigen::Ref<MatrixXd> scratch, const GpConfig& config,
+                       Index latent, const char* what, GpEvalStatus* status) {
+  const int tries =
+      CholeskyInPlace(A, scratch, config.cholesky_retry_jitter, config.cholesky_max_retries);
+  if (tries < 0) {
+    status->ok = false;
+    status->message = "latent " + std::to_string(latent) + ": " + what + " after " +
+                      std::to_string(config.cholesky_max_retries) + " jitter retries";
+    return false;
+  }
+  status->cholesky_retries += tries > 0 ? 1 : 0;
+  return true;
+}
+
 // Sum of all entries of a ∘ b.
 template <typename A, typename B>
 double DotAll(const A& a, const B& b) {
@@ -175,16 +191,11 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     R = sc * ws->phizz[l];
     if (lin != 0.0) R += lin * ws->zz[s];
     R.diagonal().array() += config.jitter_u;
-    const int tries =
-        CholeskyInPlace(R, ws->s1, config.cholesky_retry_jitter, config.cholesky_max_retries);
-    if (tries < 0) {
-      status.ok = false;
-      status.message = "latent " + std::to_string(l) +
-                       ": K_uu = k(Z, Z) + jitter is not positive definite or not finite after " +
-                       std::to_string(config.cholesky_max_retries) + " jitter retries";
+    if (!FactorizeOrReport(R, ws->s1, config, l,
+                           "K_uu = k(Z, Z) + jitter is not positive definite or not finite",
+                           &status)) {
       return status;
     }
-    status.cholesky_retries += tries > 0 ? 1 : 0;
     const auto C = v.C(static_cast<int>(l));
     const auto m = v.m().col(l);
     // R⁻¹ explicitly (M³/3): the M x B products below are then plain GEMMs, which Eigen runs
@@ -472,16 +483,10 @@ GpEvalStatus ApplyNaturalGradientStep(const GpConfig& config, const GpLayout& la
     // Reversal-Cholesky map to (m, C), in workspace buffers.
     MatrixXd& work = ws->s3;
     work = Lambda.reverse();
-    const int tries =
-        CholeskyInPlace(work, ws->s4, config.cholesky_retry_jitter, config.cholesky_max_retries);
-    if (tries < 0) {
-      status.ok = false;
-      status.message = "latent " + std::to_string(l) +
-                       ": the updated precision is not positive definite after " +
-                       std::to_string(config.cholesky_max_retries) + " jitter retries";
+    if (!FactorizeOrReport(work, ws->s4, config, l,
+                           "the updated precision is not positive definite", &status)) {
       return status;
     }
-    status.cholesky_retries += tries > 0 ? 1 : 0;
     ws->s4 = work.reverse().transpose();  // Uᵀ, lower
     MatrixXd& Cn = ws->new_c[l];
     Cn.setIdentity();
