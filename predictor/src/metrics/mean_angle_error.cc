@@ -66,6 +66,10 @@ bool MeanAngleErrorOptions::IsValid(std::string* error) const {
       break;
     }
   }
+  if (problem.empty() && !(min_truth_std >= 0.0)) {
+    problem = "MeanAngleErrorOptions::min_truth_std = " + std::to_string(min_truth_std) +
+              "; must be >= 0";
+  }
   if (error != nullptr) *error = problem;
   return problem.empty();
 }
@@ -90,22 +94,29 @@ Eigen::VectorXd CalcEulerAngleErrors(std::span<const Eigen::Matrix3d> R_PJ_truth
                                                " joints");
     used[j] = false;
   }
-  Eigen::VectorXd err(num_frames);
-  for (int t = 0; t < num_frames; ++t) {
-    double sum = 0.0;
+  // d(t, 3j + k) and e_gt(t, 3j + k), frames in rows.
+  const int T = num_frames, D = 3 * num_joints;
+  Eigen::MatrixXd d = Eigen::MatrixXd::Zero(T, D), e_truth = Eigen::MatrixXd::Zero(T, D);
+  for (int t = 0; t < T; ++t) {
     for (int j = 0; j < num_joints; ++j) {
       if (!used[j]) continue;
       const std::size_t i = static_cast<std::size_t>(t) * num_joints + j;
       const Eigen::Vector3d e_gt = RotationToEulerZyx(R_PJ_truth[i]);
       const Eigen::Vector3d e_pred = RotationToEulerZyx(R_PJ_predicted[i]);
       for (int k = 0; k < 3; ++k) {
-        const double d = options.wrap ? WrapAngle(e_gt[k] - e_pred[k]) : e_gt[k] - e_pred[k];
-        sum += d * d;
+        e_truth(t, 3 * j + k) = e_gt[k];
+        d(t, 3 * j + k) = options.wrap ? WrapAngle(e_gt[k] - e_pred[k]) : e_gt[k] - e_pred[k];
       }
     }
-    err[t] = std::sqrt(sum);
   }
-  return err;
+  if (options.min_truth_std > 0.0) {
+    for (int c = 0; c < D; ++c) {
+      const double mean = e_truth.col(c).mean();
+      const double std = std::sqrt((e_truth.col(c).array() - mean).square().mean());
+      if (!(std > options.min_truth_std)) d.col(c).setZero();
+    }
+  }
+  return d.rowwise().norm();
 }
 
 Eigen::VectorXd MeanAngleErrorSummary::AtReportFrames(const Eigen::VectorXd& curve) {

@@ -1,7 +1,9 @@
 // Tests predictor/src/metrics/mean_angle_error.cc on real data: the zero-velocity baseline
 // (repeat the last observed frame) on the 256 P2 windows of S5 walking, eating and smoking must
-// reproduce the verified check values of evaluation.md 7.4 to two decimals. This exercises the
-// Euler conversion, the wrap, the zeroed joints and the per-action mean end to end.
+// reproduce the verified check values of evaluation.md 7.4 to two decimals, and the first 8 of
+// those windows in Martinez et al.'s original form (no wrap, truth-varying dimensions only) their
+// published Table 1 row. This exercises the Euler conversion, the wrap, the zeroed joints, the
+// dimension filter and the per-action mean end to end.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -84,6 +86,55 @@ const ActionResult& ZeroVelocity(const std::string& action) {
   EXPECT_EQ(summary.num_windows.at(0), 256);
   result.at_report_frames = summary.table_mean;
   return cache.emplace(action, std::move(result)).first->second;
+}
+
+// The first 8 of the 256 windows, MA's original form: no wrap, only the Euler dimensions whose
+// truth varies over the window (std > 1e-4), all 25 frames.
+Eigen::VectorXd ZeroVelocityMaForm(const std::string& action, bool wrap = false) {
+  const auto sub1 = LoadRotations25Hz(action, 1);
+  const auto sub2 = LoadRotations25Hz(action, 2);
+  std::mt19937 rng(1234567890);
+  MeanAngleErrorOptions options;
+  options.wrap = wrap;
+  options.min_truth_std = 1e-4;
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(25);
+  for (int i = 0; i < 4; ++i) {
+    for (const auto* frames : {&sub1, &sub2}) {
+      const int s = NumpyRandint(&rng, 16, static_cast<int>(frames->size()) - 150);
+      std::vector<Eigen::Matrix3d> truth, predicted;
+      for (int t = 0; t < 25; ++t) {
+        const auto& target = (*frames)[s + 50 + t];
+        truth.insert(truth.end(), target.begin(), target.end());
+        const auto& last = (*frames)[s + 49];
+        predicted.insert(predicted.end(), last.begin(), last.end());
+      }
+      sum += CalcEulerAngleErrors(truth, predicted, 25, options);
+    }
+  }
+  return sum / 8.0;
+}
+
+TEST(MeanAngleErrorDataTest, ZeroVelocityMaFormReproducesMartinezTable1) {
+  // evaluation.md 7.4, 8 windows, at 80, 160, 320, 400, 560 and 1000 ms.
+  const std::vector<int> frames = {2, 4, 8, 10, 14, 25};
+  const std::vector<std::pair<std::string, std::vector<double>>> table = {
+      {"walking", {0.39, 0.68, 0.99, 1.15, 1.35, 1.32}},
+      {"eating", {0.27, 0.48, 0.73, 0.86, 1.04, 1.38}},
+      {"smoking", {0.26, 0.48, 0.97, 0.95, 1.02, 1.69}},
+  };
+  for (const auto& [action, expected] : table) {
+    const Eigen::VectorXd err = ZeroVelocityMaForm(action);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      EXPECT_NEAR(err[frames[i] - 1], expected[i], 0.005 + 1e-9)
+          << action << " at frame " << frames[i];
+    }
+  }
+}
+
+TEST(MeanAngleErrorDataTest, TheWrapMattersForPhoning) {
+  // evaluation.md 7.4: S5 phoning, 8 windows, zero velocity at 320 ms.
+  EXPECT_NEAR(ZeroVelocityMaForm("phoning", false)[7], 1.65, 0.005 + 1e-9);
+  EXPECT_NEAR(ZeroVelocityMaForm("phoning", true)[7], 1.57, 0.005 + 1e-9);
 }
 
 TEST(MeanAngleErrorDataTest, WindowDrawsMatchTheSpecCheckValues) {

@@ -140,6 +140,30 @@ TEST(EulerAngleErrorTest, KnownErrorsAndZeroedJoints) {
   EXPECT_NEAR(CalcEulerAngleErrors(truth, predicted, 2, all)[1], std::hypot(0.7, 0.2), 1e-14);
 }
 
+TEST(EulerAngleErrorTest, TruthStdFilterDropsDimensionsTheTruthHoldsStill) {
+  // Joint 2's truth turns about x over the two frames (x Euler angle varies); joint 17's truth
+  // stays at the identity. Both predictions are off, so only the filter tells them apart.
+  std::vector<Eigen::Matrix3d> truth(2 * kNumJoints, Eigen::Matrix3d::Identity());
+  truth[kNumJoints + 2] = Rot(0.1, Eigen::Vector3d::UnitX());
+  std::vector<Eigen::Matrix3d> predicted = truth;
+  for (int t = 0; t < 2; ++t) {
+    predicted[t * kNumJoints + 2] = truth[t * kNumJoints + 2] * Rot(0.3, Eigen::Vector3d::UnitX());
+    predicted[t * kNumJoints + 17] = Rot(0.4, Eigen::Vector3d::UnitY());
+  }
+  MeanAngleErrorOptions ma;
+  ma.min_truth_std = 1e-4;  // the x dimension of joint 2 has std 0.05
+  const Eigen::VectorXd all = CalcEulerAngleErrors(truth, predicted, 2);
+  const Eigen::VectorXd kept = CalcEulerAngleErrors(truth, predicted, 2, ma);
+  for (int t = 0; t < 2; ++t) {
+    EXPECT_NEAR(all[t], 0.5, 1e-14) << "frame " << t;
+    EXPECT_NEAR(kept[t], 0.3, 1e-14) << "frame " << t;
+  }
+  ma.min_truth_std = 0.06;  // above joint 2's std too: nothing left
+  EXPECT_EQ(CalcEulerAngleErrors(truth, predicted, 2, ma).maxCoeff(), 0.0);
+  ma.min_truth_std = -1.0;
+  EXPECT_THROW(CalcEulerAngleErrors(truth, predicted, 2, ma), std::invalid_argument);
+}
+
 TEST(EulerAngleErrorTest, DefaultZeroedJointsAreRootAndStaticJoints) {
   const std::span<const int> static_joints = StaticJoints();
   const std::vector<int> expected(static_joints.begin(), static_joints.end());

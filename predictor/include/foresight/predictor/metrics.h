@@ -345,12 +345,17 @@ struct MeanAngleErrorOptions {
   /// Joints whose error is set to 0: the root (ignore_root) and the 11 static joints of
   /// StaticJoints() (skeleton.h), {0, 5, 10, 15, 20, 21, 22, 23, 28, 29, 30, 31}.
   std::vector<int> zeroed_joints = {0, 5, 10, 15, 20, 21, 22, 23, 28, 29, 30, 31};
+  /// MA's original form also drops every Euler dimension whose ground-truth standard deviation
+  /// over the window's frames (population std, NumPy's default) is not above this (MA: 1e-4);
+  /// 0 keeps them all (HT/MO) [rad].
+  double min_truth_std = 0.0;
   /// False with *error naming the field (error may be null).
   bool IsValid(std::string* error) const;
 };
 
 /// err(t) = sqrt(Σ_j Σ_k d²_tjk), d = wrap(e_gt - e_pred), e the intrinsic ZYX Euler angles of
-/// the local joint rotations R_PJ, over the joints not in zeroed_joints [rad].
+/// the local joint rotations R_PJ, over the joints not in zeroed_joints (and, with
+/// min_truth_std > 0, the dimensions whose truth varies over the T frames) [rad].
 /// R_PJ_truth and R_PJ_predicted: T*J rotations each, frame t's joint j at t*J + j (J = 32).
 /// @returns (T). @throws std::invalid_argument if the sizes differ or are not a multiple of T,
 /// or a zeroed joint is out of range.
