@@ -33,3 +33,5 @@ recording:
   height: 480
   fps: 25
   overlay: true
+predictor:                    # the default GP model; the replayed root is frozen here
+  root_motion: false          # (person.apply_root_motion: false), so the forecast's root is too

@@ -35,3 +35,13 @@ recording:
   height: 480
   fps: 25
   overlay: true
+  regions: true               # the predicted regions at 0.4 / 1.0 / 2.0 s (green, amber, red)
+predictor:
+  forecaster: gp              # the trained GP predictor (none: no prediction)
+  model: ""                   # empty: the committed default, models/p1_6d.fsgp
+  samples: 200                # occupancy samples per update
+  sampling: coherent
+  update_period: 0.04         # [s] 25 Hz, like the data
+  kappa: 2.80                 # region radius = kappa * sigma + body radius + Z_d (safety.md 3.2)
+  root_motion: true           # the forecast walks with the person (constant-velocity root)
+  root_acceleration_sd: 0.5   # [m/s^2] growing uncertainty of that root model

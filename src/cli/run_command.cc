@@ -1,8 +1,10 @@
-// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR]`: validates the scenario, runs
-// it headless with a progress line, and writes video.mp4, log.csv, summary.json and the resolved
-// scenario.yaml into DIR (run.h). Ctrl-C stops the run cleanly: the outputs are still written,
-// with "complete": false, and the exit code is 130. A video failure exits with code 1 after the
-// logs are written.
+// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR] [--model FILE |
+// --no-predictor]`: validates the scenario, runs it headless with a progress line, and writes
+// video.mp4, log.csv, summary.json and the resolved scenario.yaml into DIR (run.h). The scenario's
+// predictor (default: the GP of models/p1_6d.fsgp) is loaded before anything is written; --model
+// replaces its model file, --no-predictor sets predictor.forecaster to none. Ctrl-C stops the run
+// cleanly: the outputs are still written, with "complete": false, and the exit code is 130. A video
+// failure exits with code 1 after the logs are written.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -12,6 +14,7 @@
 
 #include "commands.h"
 #include "foresight/predictor/motion_io.h"
+#include "foresight/sim/prediction.h"
 #include "foresight/sim/run.h"
 #include "foresight/sim/scenario.h"
 
@@ -20,11 +23,13 @@ namespace foresight::cli {
 namespace {
 
 struct RunCommandOptions {
-  std::string scenario;   ///< the scenario file
-  std::string out;        ///< output directory
-  std::string data;       ///< dataset root flag (empty: $H36M_DIR, else the default)
-  bool no_video = false;  ///< skip the video
-  bool quiet = false;     ///< no progress line
+  std::string scenario;       ///< the scenario file
+  std::string out;            ///< output directory
+  std::string data;           ///< dataset root flag (empty: $H36M_DIR, else the default)
+  bool no_video = false;      ///< skip the video
+  bool quiet = false;         ///< no progress line
+  std::string model;          ///< overrides predictor.model (and selects the gp forecaster)
+  bool no_predictor = false;  ///< predictor.forecaster = none
 };
 
 std::atomic<bool> g_stop_requested{false};
@@ -33,7 +38,20 @@ void OnSigint(int) { g_stop_requested = true; }
 
 void RunRunCommand(const RunCommandOptions& options) {
   const auto root = ResolveDataRoot(options.data);
-  const sim::Scenario scenario = sim::ReadScenario(options.scenario, root);
+  sim::Scenario scenario = sim::ReadScenario(options.scenario, root);
+  if (!options.model.empty()) {
+    scenario.predictor.forecaster = sim::ForecasterKind::kGp;
+    scenario.predictor.model = options.model;
+  }
+  if (options.no_predictor) scenario.predictor.forecaster = sim::ForecasterKind::kNone;
+  if (scenario.predictor.forecaster == sim::ForecasterKind::kGp) {
+    // Resolved here only to say where it comes from; RunScenario loads it (and names the
+    // scenario file if it is missing).
+    std::fprintf(stderr, "predictor: gp, model %s\n",
+                 sim::ResolveModelPath(scenario.predictor.model, scenario.source).string().c_str());
+  } else {
+    std::fprintf(stderr, "predictor: none\n");
+  }
   sim::RunOptions run;
   run.out_dir = options.out;
   run.data_root = root;
@@ -58,6 +76,17 @@ void RunRunCommand(const RunCommandOptions& options) {
       "contacts %d, task cycles %d, MuJoCo warnings %d\n",
       summary.d_min, summary.t_dmin, summary.n_violation, summary.t_violation, summary.n_pstop,
       summary.n_contact, summary.task_cycles, summary.mujoco_warnings);
+  if (summary.prediction.forecaster == sim::ForecasterKind::kGp) {
+    const auto& p = summary.prediction;
+    std::printf("  predictor: %d updates, latency %.1f ms mean, %.1f ms max", p.num_updates,
+                p.latency_ms_mean, p.latency_ms_max);
+    for (const auto& h : p.horizons) {
+      if (h.num_updates > 0) {
+        std::printf("; %.1f s: coverage %.2f, mpjpe %.3f m", h.horizon, h.coverage, h.mpjpe);
+      }
+    }
+    std::printf("\n");
+  }
   std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s\n", options.out.c_str(),
               summary.video_written ? ", video.mp4" : "");
   if (!summary.complete && g_stop_requested) std::exit(130);
@@ -82,6 +111,12 @@ void SetupRunCommand(CLI::App& app) {
       ->check(CLI::ExistingDirectory);
   cmd->add_flag("--no-video", options->no_video, "Do not render or encode the video");
   cmd->add_flag("--quiet", options->quiet, "No progress line");
+  auto* model = cmd->add_option("--model", options->model,
+                                "Predictor model file (overrides predictor.model; default: the "
+                                "scenario's, else models/p1_6d.fsgp)");
+  cmd->add_flag("--no-predictor", options->no_predictor,
+                "Run without a predictor (predictor.forecaster: none)")
+      ->excludes(model);
   cmd->callback([options]() { RunRunCommand(*options); });
 }
 

@@ -3,6 +3,7 @@
 
 #include <GL/osmesa.h>
 
+#include <Eigen/Core>
 #include <cstring>
 #include <stdexcept>
 
@@ -118,6 +119,38 @@ void OffscreenRenderer::Render(const mjModel* m, mjData* d, const std::vector<Ov
     std::memcpy(rgb->data() + row * y, impl_->flipped.data() + row * (options_.height - 1 - y),
                 row);
   }
+}
+
+int AddCapsuleGeoms(mjvScene* scn, std::span<const Capsule> capsules,
+                    const std::array<float, 4>& rgba) {
+  FORESIGHT_THROW_UNLESS(scn != nullptr);
+  // The eye of the rendered view (mjv_updateScene sets both GL cameras; mono: equal).
+  const Eigen::Vector3d eye(0.5 * (scn->camera[0].pos[0] + scn->camera[1].pos[0]),
+                            0.5 * (scn->camera[0].pos[1] + scn->camera[1].pos[1]),
+                            0.5 * (scn->camera[0].pos[2] + scn->camera[1].pos[2]));
+  int added = 0;
+  for (const Capsule& c : capsules) {
+    if (scn->ngeom >= scn->maxgeom) break;
+    // Seen from inside, a translucent capsule only tints the whole picture and hides the scene.
+    if (CalcSegmentClosestPoints(c.p0, c.p1, eye, eye).distance <= c.radius) continue;
+    mjvGeom* g = scn->geoms + scn->ngeom;
+    const bool sphere = (c.p1 - c.p0).norm() < 1e-9;
+    const mjtNum size[3] = {c.radius, c.radius, c.radius};
+    const mjtNum pos[3] = {c.p0.x(), c.p0.y(), c.p0.z()};
+    mjv_initGeom(g, sphere ? mjGEOM_SPHERE : mjGEOM_CAPSULE, size, pos, nullptr, rgba.data());
+    if (!sphere) {
+      mjv_makeConnector(g, mjGEOM_CAPSULE, c.radius, c.p0.x(), c.p0.y(), c.p0.z(), c.p1.x(),
+                        c.p1.y(), c.p1.z());
+    }
+    // mjv_initGeom in 2.2.2 leaves these unset (safety.md 8.4).
+    g->objtype = mjOBJ_UNKNOWN;
+    g->objid = -1;
+    g->category = mjCAT_DECOR;
+    g->segid = -1;
+    ++scn->ngeom;
+    ++added;
+  }
+  return added;
 }
 
 }  // namespace foresight::sim

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,10 +13,12 @@
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/predictor/model_file.h"
 #include "foresight/predictor/motion_io.h"
 #include "foresight/sim/ik.h"
 #include "foresight/sim/mujoco_eigen.h"
 #include "foresight/sim/mujoco_version.h"
+#include "foresight/sim/prediction.h"
 #include "foresight/sim/render.h"
 #include "foresight/sim/replay.h"
 #include "foresight/sim/scene.h"
@@ -29,6 +32,46 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Region colours in the video, one per reported horizon (0.4, 1.0, 2.0 s): green, amber, red,
+// translucent (alpha < 0.995 makes mjr_render sort them as transparent, safety.md 8.4). The
+// longer horizons' regions are larger and enclose the shorter ones, so they are fainter: the
+// overlapping layers of one horizon add up, and the person and the nearer regions must show.
+constexpr std::array<std::array<float, 4>, 3> kRegionRgba = {
+    {{0.20f, 0.85f, 0.30f, 0.25f}, {0.95f, 0.75f, 0.10f, 0.12f}, {0.90f, 0.20f, 0.20f, 0.08f}}};
+
+// Regions wider than this are not drawn: the 1 s and 2 s regions of a walking person (about 1 m
+// and 3 m, mostly the root model's acceleration term) would cover the picture, hide the robot and
+// cost tens of ms per frame of translucent fill on llvmpipe. Regions of a person working in place
+// stay below it at every horizon. The overlay still gives every horizon's mean region radius. [m]
+constexpr double kMaxDrawnRegionRadius = 0.6;
+
+/// The mean radius of the regions at step k (1-based) [m].
+double MeanRegionRadius(const PredictionUpdate& u, int k) {
+  if (k < 1 || k > static_cast<int>(u.regions.size()) || u.regions[k - 1].empty()) return 0.0;
+  double sum = 0.0;
+  for (const Capsule& c : u.regions[k - 1]) sum += c.radius;
+  return sum / static_cast<double>(u.regions[k - 1].size());
+}
+
+/// The scenario's GP predictor, loaded before any output is written; nullptr for forecaster
+/// none. A missing or unreadable model is an InputError naming the scenario file.
+std::unique_ptr<HumanPredictor> MakeHumanPredictor(const Scenario& scenario,
+                                                   std::filesystem::path* model_path) {
+  const PredictorOptions& options = scenario.predictor;
+  if (options.forecaster == ForecasterKind::kNone) return nullptr;
+  *model_path = ResolveModelPath(options.model, scenario.source);
+  PredictedRegionOptions regions;
+  regions.kappa = options.kappa;
+  regions.human_uncertainty = scenario.controller.ssm.human_uncertainty;
+  regions.body = scenario.controller.body;
+  try {
+    return std::make_unique<HumanPredictor>(MotionPredictor(LoadPredictorModel(*model_path)),
+                                            options, regions);
+  } catch (const std::exception& e) {
+    // InputError (a corrupt file) or a model that loads but cannot be factorised.
+    throw InputError(scenario.source, 0, std::string("predictor.model: ") + e.what());
+  }
+}
 
 /// The outputs that a MuJoCo error (which exits the process) still writes.
 struct PartialOutputs {
@@ -186,6 +229,7 @@ nlohmann::json RunSummary::ToJson() const {
                 {"written", video_written},
                 {"frames", video_frames},
                 {"error", video_error}};
+  j["prediction"] = prediction.ToJson();
   return j;
 }
 
@@ -227,12 +271,17 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   trajectory_options.max_alpha_increase_rate = scenario.controller.ssm.alpha_increase_rate;
   Trajectory trajectory(Panda().q_ready, q_waypoints, trajectory_options);
   std::unique_ptr<SafetyController> controller = MakeSafetyController(scenario.controller);
+  std::filesystem::path model_path;
+  const std::unique_ptr<HumanPredictor> predictor = MakeHumanPredictor(scenario, &model_path);
 
   const int substeps = std::max(
       1, static_cast<int>(std::lround(scenario.control_period / scenario.physics_timestep)));
   const double control_dt = substeps * scenario.physics_timestep;
   const int num_control_steps = static_cast<int>(std::lround(scenario.data.duration / control_dt));
   const int num_frames = want_video ? ExpectedVideoFrames(scenario) : 0;
+  // The scenario reader makes update_period a whole number of control periods.
+  const int update_stride =
+      std::max(1, static_cast<int>(std::lround(scenario.predictor.update_period / control_dt)));
 
   std::filesystem::create_directories(options.out_dir);
   WriteFileAtomically(options.out_dir / "scenario.yaml", WriteScenarioYaml(scenario));
@@ -244,7 +293,7 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   summary.max_violation_depth = -kInf;
   std::string log_csv =
       "t,d,closest_robot_link,closest_human_part,S_p,v_dir,alpha_now,alpha,state,contact,"
-      "cycles\n";
+      "cycles,pred_age,pred_d_min\n";
   PartialOutputs partial{options.out_dir, &log_csv, &summary};
   g_partial = &partial;
   SetMujocoFatalHook(OnMujocoFatal);
@@ -277,6 +326,34 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   }
 
   // ---- The loop. ----
+  // The prediction in use (the newest), and the run's prediction metrics.
+  PredictionUpdate prediction;
+  bool have_prediction = false;
+  int num_updates = 0;
+  std::unique_ptr<PredictionMetrics> prediction_metrics;
+  if (predictor != nullptr) {
+    prediction_metrics = std::make_unique<PredictionMetrics>(
+        scenario.predictor, model_path.string(), scenario.data.duration);
+  }
+  auto prediction_summary = [&] {
+    return prediction_metrics != nullptr ? prediction_metrics->Summary() : PredictionSummary{};
+  };
+  if (renderer != nullptr && predictor != nullptr && scenario.recording.regions) {
+    renderer->set_decorator([&](mjvScene* scn) {
+      if (!have_prediction) return;
+      const auto horizons = PredictionMetricHorizons();
+      std::vector<Capsule> drawn;
+      for (size_t h = 0; h < horizons.size() && h < kRegionRgba.size(); ++h) {
+        const int k = static_cast<int>(std::lround(horizons[h] / prediction.occupancy_W.dt));
+        if (k < 1 || k > static_cast<int>(prediction.regions.size())) continue;
+        drawn.clear();
+        for (const Capsule& c : prediction.regions[k - 1]) {
+          if (c.radius <= kMaxDrawnRegionRadius) drawn.push_back(c);
+        }
+        AddCapsuleGeoms(scn, RemoveContainedCapsules(drawn), kRegionRgba[h]);
+      }
+    });
+  }
   HumanPose pose;
   std::vector<Capsule> robot_capsules, human_capsules;
   std::vector<CapsuleVelocity> velocity, nominal_velocity;
@@ -312,6 +389,17 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
       CalcRobotCapsuleVelocities(scene, robot_capsules, path_velocity, &jac, &nominal_velocity);
       const bool contact = HasHumanContact(scene);
 
+      // Predict from the newest keyframe every update_period.
+      if (predictor != nullptr && step % update_stride == 0) {
+        const int k = std::min(replay.num_keyframes() - 1,
+                               static_cast<int>(std::floor(t / HumanReplay::kKeyframeDt + 1e-9)));
+        prediction = predictor->Update(motion, scenario.data.start_frame, replay, k,
+                                       PredictionSeed(scenario.seed, num_updates));
+        prediction_metrics->Add(prediction, replay);
+        ++num_updates;
+        have_prediction = true;
+      }
+
       ControllerInput input;
       input.t = t;
       input.dt = control_dt;
@@ -324,6 +412,12 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
       input.robot.human_contact = contact;
       input.human.t_observed = t;
       input.human.current = human_capsules;
+      if (have_prediction) {
+        // The newest observation the prediction used (the current capsules are at t).
+        input.human.t_observed = prediction.t_observed;
+        input.human.predicted = prediction.regions;
+        input.human.step_dt = prediction.occupancy_W.dt;
+      }
       const ControllerOutput out = controller->Update(input);
 
       // Metrics.
@@ -366,11 +460,19 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
         const char* link = ssm.robot_index >= 0 ? capsule_names[ssm.robot_index].c_str() : "";
         const char* part =
             ssm.human_index >= 0 ? HumanPartToString(static_cast<HumanPart>(ssm.human_index)) : "";
-        std::snprintf(row, sizeof(row), "%.3f,%.5f,%s,%s,%.5f,%.5f,%.4f,%.4f,%s,%d,%d\n", t,
+        std::snprintf(row, sizeof(row), "%.3f,%.5f,%s,%s,%.5f,%.5f,%.4f,%.4f,%s,%d,%d,", t,
                       ssm.min_separation, link, part, ssm.protective_separation, ssm.directed_speed,
                       out.alpha_now, alpha, ControllerStateToString(out.state), contact ? 1 : 0,
                       trajectory.cycles_completed());
         log_csv += row;
+        if (have_prediction) {
+          std::snprintf(row, sizeof(row), "%.3f,%.5f", t - prediction.t_observed,
+                        CalcPredictedSeparation(robot_capsules, prediction.regions));
+          log_csv += row;
+        } else {
+          log_csv += ",";
+        }
+        log_csv += "\n";
       }
 
       // Video frame k at t = k / fps (the first control step at or after it).
@@ -384,6 +486,16 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
               {"S_p", Fixed(ssm.protective_separation, 3) + " m"},
               {"alpha", Fixed(alpha, 2)},
               {ControllerModeToString(controller->mode()), ControllerStateToString(out.state)}};
+          if (have_prediction) {
+            overlay.push_back({"pred", Fixed(prediction.latency_ms, 1) + " ms"});
+            for (double h : PredictionMetricHorizons()) {
+              const double r = MeanRegionRadius(
+                  prediction, static_cast<int>(std::lround(h / prediction.occupancy_W.dt)));
+              overlay.push_back(
+                  {"r " + Fixed(h, 1) + " s",
+                   Fixed(r, 2) + " m" + (r > kMaxDrawnRegionRadius ? " (hidden)" : "")});
+            }
+          }
         }
         renderer->Render(m, d, overlay, &rgb);
         ++frames_rendered;
@@ -411,16 +523,21 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
       if (options.progress && Clock::now() - last_progress > std::chrono::seconds(1)) {
         last_progress = Clock::now();
         const double wall = std::chrono::duration<double>(last_progress - wall_start).count();
-        std::fprintf(stderr,
-                     "\r[run %s] t = %.1f / %.1f s, d_min = %.3f m, cycles = %d, %.1fx real time ",
-                     scenario.name.c_str(), summary.t_end, scenario.data.duration, summary.d_min,
-                     trajectory.cycles_completed(), summary.t_end / std::max(wall, 1e-9));
+        char pred[64] = "";
+        if (have_prediction) {
+          std::snprintf(pred, sizeof(pred), ", predictor %.0f ms", prediction.latency_ms);
+        }
+        std::fprintf(
+            stderr, "\r[run %s] t = %.1f / %.1f s, d_min = %.3f m, cycles = %d%s, %.1fx real time ",
+            scenario.name.c_str(), summary.t_end, scenario.data.duration, summary.d_min,
+            trajectory.cycles_completed(), pred, summary.t_end / std::max(wall, 1e-9));
         std::fflush(stderr);
       }
     }
   } catch (const std::exception& e) {
     summary.complete = false;
     summary.error = e.what();
+    summary.prediction = prediction_summary();
     WriteOutputs(options.out_dir, log_csv, summary);
     throw;
   }
@@ -439,6 +556,7 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   summary.task_cycles = trajectory.cycles_completed();
   summary.cycle_times = trajectory.cycle_completion_times();
   summary.mujoco_warnings = CountDataWarnings(d) + MujocoWarningMessageCount();
+  summary.prediction = prediction_summary();
   if (encoder != nullptr) {
     // An interrupted run keeps the video of what it simulated.
     if (encoder->Finish(&summary.video_error)) {

@@ -172,16 +172,19 @@ class Reader {
   std::string file_;
 };
 
-const std::vector<std::string> kTopKeys = {"name",           "seed",       "physics_timestep",
-                                           "control_period", "data",       "person",
-                                           "robot",          "controller", "recording"};
+const std::vector<std::string> kTopKeys = {
+    "name",   "seed",  "physics_timestep", "control_period", "data",
+    "person", "robot", "controller",       "recording",      "predictor"};
 const std::vector<std::string> kDataKeys = {"subject", "action", "subaction", "start_frame",
                                             "duration"};
 const std::vector<std::string> kPersonKeys = {"position", "yaw_deg", "apply_root_motion"};
 const std::vector<std::string> kRobotKeys = {"base_position", "waypoints", "joint_speed_fraction",
                                              "profile", "dwell_time"};
-const std::vector<std::string> kRecordingKeys = {"video",  "camera", "width",
-                                                 "height", "fps",    "overlay"};
+const std::vector<std::string> kRecordingKeys = {"video", "camera",  "width",  "height",
+                                                 "fps",   "overlay", "regions"};
+const std::vector<std::string> kPredictorKeys = {
+    "forecaster",    "model", "samples",     "sampling",
+    "update_period", "kappa", "root_motion", "root_acceleration_sd"};
 // The controller section: the mode plus every SsmOptions field.
 const std::vector<std::string> kSsmDoubleKeys = {
     "human_speed",         "reaction_time",     "braking_deceleration", "max_stop_time",
@@ -377,6 +380,9 @@ void ReadRecording(const Reader& r, const YAML::Node& node, RecordingOptions* re
   if (Reader::Has(node, "overlay")) {
     recording->overlay = r.Bool(node["overlay"], "recording.overlay");
   }
+  if (Reader::Has(node, "regions")) {
+    recording->regions = r.Bool(node["regions"], "recording.regions");
+  }
   if (Reader::Has(node, "camera")) {
     const YAML::Node n = node["camera"];
     recording->camera = r.String(n, "recording.camera");
@@ -401,7 +407,85 @@ void ReadRecording(const Reader& r, const YAML::Node& node, RecordingOptions* re
   }
 }
 
+bool StringToSamplingModeBool(std::string_view name, SamplingMode* mode) {
+  if (name == "coherent") {
+    *mode = SamplingMode::kCoherent;
+  } else if (name == "independent") {
+    *mode = SamplingMode::kIndependent;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// update_period is checked against control_period by the caller (both must be known).
+void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* predictor) {
+  const std::string path = "predictor";
+  r.ExpectMap(node, path, kPredictorKeys);
+  if (Reader::Has(node, "forecaster")) {
+    predictor->forecaster = r.Choice<ForecasterKind>(node["forecaster"], "predictor.forecaster",
+                                                     {"gp", "none"}, StringToForecasterKind);
+  }
+  if (Reader::Has(node, "model")) {
+    const YAML::Node n = node["model"];
+    // An empty value (`model:` or `model: ""`) means the default model.
+    predictor->model = n.IsNull() ? std::string() : r.String(n, "predictor.model");
+  }
+  if (Reader::Has(node, "samples")) {
+    const YAML::Node n = node["samples"];
+    const long long v = r.Integer(n, "predictor.samples");
+    r.Range(v >= 1 && v <= 10000, n, "predictor.samples", "in [1, 10000]");
+    predictor->samples = static_cast<int>(v);
+  }
+  if (Reader::Has(node, "sampling")) {
+    predictor->sampling =
+        r.Choice<SamplingMode>(node["sampling"], "predictor.sampling", {"coherent", "independent"},
+                               StringToSamplingModeBool);
+  }
+  if (Reader::Has(node, "update_period")) {
+    const YAML::Node n = node["update_period"];
+    predictor->update_period = r.Double(n, "predictor.update_period");
+    r.Range(predictor->update_period > 0.0 && predictor->update_period <= 1.0, n,
+            "predictor.update_period", "in (0, 1] s");
+  }
+  if (Reader::Has(node, "kappa")) {
+    const YAML::Node n = node["kappa"];
+    predictor->kappa = r.Double(n, "predictor.kappa");
+    r.Range(predictor->kappa > 0.0 && predictor->kappa <= 10.0, n, "predictor.kappa", "in (0, 10]");
+  }
+  if (Reader::Has(node, "root_motion")) {
+    predictor->root_motion = r.Bool(node["root_motion"], "predictor.root_motion");
+  }
+  if (Reader::Has(node, "root_acceleration_sd")) {
+    const YAML::Node n = node["root_acceleration_sd"];
+    predictor->root_acceleration_sd = r.Double(n, "predictor.root_acceleration_sd");
+    r.Range(predictor->root_acceleration_sd >= 0.0 && predictor->root_acceleration_sd <= 10.0, n,
+            "predictor.root_acceleration_sd", "in [0, 10] m/s^2");
+  }
+}
+
 }  // namespace
+
+const char* ForecasterKindToString(ForecasterKind kind) {
+  switch (kind) {
+    case ForecasterKind::kNone:
+      return "none";
+    case ForecasterKind::kGp:
+      return "gp";
+  }
+  return "?";
+}
+
+bool StringToForecasterKind(std::string_view name, ForecasterKind* kind) {
+  if (name == "none") {
+    *kind = ForecasterKind::kNone;
+  } else if (name == "gp") {
+    *kind = ForecasterKind::kGp;
+  } else {
+    return false;
+  }
+  return true;
+}
 
 Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path& path_for_errors,
                        const std::filesystem::path& data_root) {
@@ -459,6 +543,22 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
   ReadRobot(r, r.Require(root, "", "robot"), &s.robot);
   if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
   if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
+  const YAML::Node predictor_node = root["predictor"];
+  if (predictor_node) ReadPredictor(r, predictor_node, &s.predictor);
+  if (predictor_node && Reader::Has(predictor_node, "update_period")) {
+    // The predictor updates on control steps.
+    const double ratio = s.predictor.update_period / s.control_period;
+    if (ratio < 1.0 - 1e-9 || std::abs(ratio - std::round(ratio)) > 1e-6) {
+      std::ostringstream out;
+      out << "'predictor.update_period' = " << s.predictor.update_period
+          << " is out of range; must be a whole multiple of control_period = " << s.control_period;
+      r.Fail(predictor_node["update_period"].Mark(), out.str());
+    }
+  } else {
+    // The default (25 Hz, like the data) rounded to a whole number of control periods.
+    s.predictor.update_period =
+        std::max(1.0, std::round(s.predictor.update_period / s.control_period)) * s.control_period;
+  }
   return s;
 }
 
@@ -534,6 +634,19 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "height" << YAML::Value << s.recording.height;
   out << YAML::Key << "fps" << YAML::Value << Num(s.recording.fps);
   out << YAML::Key << "overlay" << YAML::Value << s.recording.overlay;
+  out << YAML::Key << "regions" << YAML::Value << s.recording.regions;
+  out << YAML::EndMap;
+
+  out << YAML::Key << "predictor" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "forecaster" << YAML::Value << ForecasterKindToString(s.predictor.forecaster);
+  out << YAML::Key << "model" << YAML::Value << YAML::DoubleQuoted << s.predictor.model;
+  out << YAML::Key << "samples" << YAML::Value << s.predictor.samples;
+  out << YAML::Key << "sampling" << YAML::Value << SamplingModeToString(s.predictor.sampling);
+  out << YAML::Key << "update_period" << YAML::Value << Num(s.predictor.update_period);
+  out << YAML::Key << "kappa" << YAML::Value << Num(s.predictor.kappa);
+  out << YAML::Key << "root_motion" << YAML::Value << s.predictor.root_motion;
+  out << YAML::Key << "root_acceleration_sd" << YAML::Value
+      << Num(s.predictor.root_acceleration_sd);
   out << YAML::EndMap;
 
   out << YAML::EndMap;

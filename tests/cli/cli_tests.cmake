@@ -111,6 +111,41 @@ add_test(NAME cli_run_smoke
   COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet && test -s \"$0/log.csv\" && test -s \"$0/scenario.yaml\" && grep -q '\"complete\": true' \"$0/summary.json\" && frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 \"$0/video.mp4\") && echo \"frames: $frames\" && test \"$frames\" = 75"
           ${_scratch}/run_smoke ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)
+# The default GP predictor: its summary block and log columns, and where the model came from.
+add_test(NAME cli_run_smoke_predictor
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min$'"
+          ${_scratch}/run_smoke_predictor ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_smoke_predictor PROPERTIES LABELS cli TIMEOUT 300)
+# --no-predictor: the summary says so and has no numbers.
+add_test(NAME cli_run_no_predictor
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video --no-predictor && grep -q '\"forecaster\": \"none\"' \"$0/summary.json\" && ! grep -q 'num_updates' \"$0/summary.json\""
+          ${_scratch}/run_no_predictor ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_no_predictor PROPERTIES LABELS cli TIMEOUT 300)
+# A missing model is an input error naming the scenario and the path, before any output.
+foresight_cli_test(cli_run_missing_model RC 2
+  CMD run ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --out ${_scratch}/run_missing_model
+      --model /nonexistent/model.fsgp
+  EXPECT "error: .*smoke.yaml: predictor.model '/nonexistent/model.fsgp' not found")
+add_test(NAME cli_run_missing_model_writes_nothing
+  COMMAND sh -c "rm -rf \"$0\"; \"$1\" run \"$2\" --out \"$0\" --model /nonexistent/model.fsgp; test $? = 2 && ! test -e \"$0\""
+          ${_scratch}/run_missing_model_nothing ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_missing_model_writes_nothing PROPERTIES LABELS cli)
+foresight_cli_test(cli_run_help RC 0 CMD run --help EXPECT "--model" "--no-predictor")
+
+# validate: every shipped scenario passes; a bad key and a missing model are named with their file.
+foreach(_scenario smoke walking_approach shared_table reach_across)
+  foresight_cli_test(cli_validate_${_scenario} RC 0
+    CMD validate ${CMAKE_SOURCE_DIR}/scenarios/${_scenario}.yaml EXPECT "^ok")
+endforeach()
+foresight_cli_test(cli_validate_unknown_key RC 2
+  CMD validate ${_testdata}/scenarios/unknown_key.yaml
+  EXPECT "error: .*unknown_key.yaml:11:3: unknown key 'reaction_tme' in controller")
+foresight_cli_test(cli_validate_missing_model RC 2
+  CMD validate ${_testdata}/scenarios/missing_model.yaml
+  EXPECT "error: .*missing_model.yaml: predictor.model 'models/no_such_model.fsgp' not found")
+foresight_cli_test(cli_validate_print RC 0
+  CMD validate ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --print
+  EXPECT "predictor:" "forecaster: gp" "regions: true" "ok")
 
 # The predictor commands, on the committed default model.
 set(_default_model "${CMAKE_SOURCE_DIR}/models/p1_6d.fsgp")

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 #include <fstream>
 #include <set>
@@ -53,6 +54,66 @@ TEST_F(RenderTest, FrameHasTheRequestedSizeAndIsNotBlank) {
   EXPECT_GT(changed_top_left, 20);
   const size_t last = rgb.size() - 3;
   EXPECT_EQ(rgb[last], with_text[last]);
+}
+
+TEST_F(RenderTest, CapsuleGeomsAreDecorAndStayBelowMaxgeom) {
+  Scene scene;
+  mjvScene scn;
+  mjv_defaultScene(&scn);
+  mjv_makeScene(scene.model(), &scn, 3);
+  scn.ngeom = 0;
+  scn.camera[0].pos[0] = scn.camera[1].pos[0] = 10.0f;  // the eye at (10, 0, 0)
+  scn.camera[0].pos[1] = scn.camera[1].pos[1] = 0.0f;
+  scn.camera[0].pos[2] = scn.camera[1].pos[2] = 0.0f;
+  const std::vector<Capsule> capsules = {
+      {{0, 0, 0}, {0, 0, 1}, 0.2},   // capsule
+      {{1, 1, 1}, {1, 1, 1}, 0.3},   // sphere
+      {{9, 0, 0}, {9, 0, 1}, 1.5},   // contains the eye: skipped
+      {{2, 0, 0}, {2, 0, 1}, 0.1},   // the third geom: fills the scene
+      {{3, 0, 0}, {3, 0, 1}, 0.1}};  // no room left
+  const std::array<float, 4> rgba = {0.1f, 0.2f, 0.3f, 0.25f};
+  EXPECT_EQ(AddCapsuleGeoms(&scn, capsules, rgba), 3);
+  ASSERT_EQ(scn.ngeom, 3);
+  const mjvGeom& capsule = scn.geoms[0];
+  EXPECT_EQ(capsule.type, mjGEOM_CAPSULE);
+  EXPECT_NEAR(capsule.size[0], 0.2, 1e-6);
+  EXPECT_NEAR(capsule.size[2], 0.5, 1e-6);  // mjv_makeConnector: half length in size[2]
+  EXPECT_NEAR(capsule.pos[2], 0.5, 1e-6);
+  const mjvGeom& sphere = scn.geoms[1];
+  EXPECT_EQ(sphere.type, mjGEOM_SPHERE);
+  EXPECT_NEAR(sphere.size[0], 0.3, 1e-6);
+  EXPECT_NEAR(sphere.pos[0], 1.0, 1e-6);
+  EXPECT_NEAR(scn.geoms[2].pos[0], 2.0, 1e-6);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(scn.geoms[i].objtype, mjOBJ_UNKNOWN);
+    EXPECT_EQ(scn.geoms[i].objid, -1);
+    EXPECT_EQ(scn.geoms[i].category, mjCAT_DECOR);
+    EXPECT_EQ(scn.geoms[i].segid, -1);
+    EXPECT_EQ(scn.geoms[i].rgba[3], 0.25f);
+  }
+  EXPECT_EQ(AddCapsuleGeoms(&scn, capsules, rgba), 0);
+  mjv_freeScene(&scn);
+}
+
+TEST_F(RenderTest, DecoratorRegionsShowInTheFrame) {
+  Scene scene;
+  RenderOptions options;
+  options.width = 160;
+  options.height = 120;
+  OffscreenRenderer renderer(scene.model(), options);
+  std::vector<unsigned char> plain, decorated;
+  renderer.Render(scene.model(), scene.mutable_data(), {}, &plain);
+  // A translucent green sphere on the table top in front of the overview camera.
+  renderer.set_decorator([](mjvScene* scn) {
+    const std::vector<Capsule> region = {{{0.5, 0, 0.9}, {0.5, 0, 0.9}, 0.3}};
+    AddCapsuleGeoms(scn, region, {0.1f, 0.9f, 0.1f, 0.25f});
+  });
+  renderer.Render(scene.model(), scene.mutable_data(), {}, &decorated);
+  int greener = 0;
+  for (size_t i = 0; i + 2 < plain.size(); i += 3) {
+    greener += decorated[i + 1] > plain[i + 1] + 10 && decorated[i] < plain[i] + 5;
+  }
+  EXPECT_GT(greener, 100);
 }
 
 TEST_F(RenderTest, RowsAreTopFirst) {

@@ -97,6 +97,74 @@ TEST(ScenarioTest, MinimalScenarioGetsDefaults) {
   EXPECT_EQ(s.controller.ssm.reaction_time, 0.15);
   EXPECT_EQ(s.recording.camera, "overview");
   EXPECT_EQ(s.recording.width, 640);
+  EXPECT_TRUE(s.recording.regions);
+  // The GP predictor with the default model is on unless a scenario says otherwise.
+  EXPECT_EQ(s.predictor.forecaster, ForecasterKind::kGp);
+  EXPECT_EQ(s.predictor.model, "");
+  EXPECT_EQ(s.predictor.samples, 200);
+  EXPECT_EQ(s.predictor.sampling, SamplingMode::kCoherent);
+  EXPECT_EQ(s.predictor.update_period, 0.04);
+  EXPECT_EQ(s.predictor.kappa, 2.80);
+  EXPECT_TRUE(s.predictor.root_motion);
+  EXPECT_EQ(s.predictor.root_acceleration_sd, 0.5);
+}
+
+TEST(ScenarioTest, ReadsThePredictorSection) {
+  const Scenario s = ParseScenario(std::string(kMinimal) + R"(predictor:
+  forecaster: none
+  model: models/p2_6d.fsgp
+  samples: 50
+  sampling: independent
+  update_period: 0.08
+  kappa: 1.96
+  root_motion: false
+  root_acceleration_sd: 0.25
+recording:
+  regions: false
+)",
+                                   "p.yaml");
+  EXPECT_EQ(s.predictor.forecaster, ForecasterKind::kNone);
+  EXPECT_EQ(s.predictor.model, "models/p2_6d.fsgp");
+  EXPECT_EQ(s.predictor.samples, 50);
+  EXPECT_EQ(s.predictor.sampling, SamplingMode::kIndependent);
+  EXPECT_EQ(s.predictor.update_period, 0.08);
+  EXPECT_EQ(s.predictor.kappa, 1.96);
+  EXPECT_FALSE(s.predictor.root_motion);
+  EXPECT_EQ(s.predictor.root_acceleration_sd, 0.25);
+  EXPECT_FALSE(s.recording.regions);
+  // An empty model means the default.
+  EXPECT_EQ(
+      ParseScenario(std::string(kMinimal) + "predictor:\n  model:\n", "q.yaml").predictor.model,
+      "");
+  // Without update_period the default 25 Hz is rounded to whole control periods.
+  EXPECT_NEAR(
+      ParseScenario(std::string(kMinimal) + "control_period: 0.03\nphysics_timestep: 0.002\n",
+                    "r.yaml")
+          .predictor.update_period,
+      0.03, 1e-15);
+}
+
+TEST(ScenarioTest, PredictorErrorsNameLineColumnAndKey) {
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sample: 10\n"),
+            "12:3: unknown key 'sample' in predictor (known keys: forecaster, model, samples, "
+            "sampling, update_period, kappa, root_motion, root_acceleration_sd)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  forecaster: lstm\n"),
+            "12:15: 'predictor.forecaster' = 'lstm'; must be one of gp, none");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sampling: joint\n"),
+            "12:13: 'predictor.sampling' = 'joint'; must be one of coherent, independent");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  samples: 0\n"),
+            "12:12: 'predictor.samples' = 0 is out of range; must be in [1, 10000]");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  update_period: 0.045\n"),
+            "12:18: 'predictor.update_period' = 0.045 is out of range; must be a whole multiple "
+            "of control_period = 0.01");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  kappa: -1\n"),
+            "12:10: 'predictor.kappa' = -1 is out of range; must be in (0, 10]");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  root_motion: yes please\n"),
+            "12:16: 'predictor.root_motion' must be true or false, got 'yes please'");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "recording:\n  regions: 3\n"),
+            "12:12: 'recording.regions' must be true or false, got '3'");
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "predictor: gp\n"),
+              StartsWith("11:12: 'predictor' must be a mapping of keys (known keys: forecaster, "));
 }
 
 TEST(ScenarioTest, ConvertsYawDegreesAndReadsControllerKeys) {
@@ -128,7 +196,7 @@ TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
             "alpha_increase_rate, resume_delay, resume_margin, resume_alpha)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sede: 3\n"),
             "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording)");
+            "control_period, data, person, robot, controller, recording, predictor)");
   const std::string person_typo = R"(data:
   subject: S9
   action: walking
@@ -275,7 +343,7 @@ TEST(ScenarioTest, SyntaxErrorsAndEmptyFilesArePlaced) {
   EXPECT_THAT(ErrorOf("data:\n  subject: [S9\n"), StartsWith("3:1: YAML syntax error: "));
   EXPECT_EQ(ErrorOf(""),
             "1:1: the scenario is empty (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording)");
+            "control_period, data, person, robot, controller, recording, predictor)");
   EXPECT_THAT(ErrorOf("- 1\n- 2\n"), StartsWith("1:1: the scenario must be a mapping of keys"));
 }
 
@@ -318,7 +386,43 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
     EXPECT_EQ(b.recording.height, a.recording.height);
     EXPECT_EQ(b.recording.fps, a.recording.fps);
     EXPECT_EQ(b.recording.overlay, a.recording.overlay);
+    EXPECT_EQ(b.recording.regions, a.recording.regions);
+    EXPECT_EQ(b.predictor.forecaster, a.predictor.forecaster);
+    EXPECT_EQ(b.predictor.model, a.predictor.model);
+    EXPECT_EQ(b.predictor.samples, a.predictor.samples);
+    EXPECT_EQ(b.predictor.sampling, a.predictor.sampling);
+    EXPECT_EQ(b.predictor.update_period, a.predictor.update_period);
+    EXPECT_EQ(b.predictor.kappa, a.predictor.kappa);
+    EXPECT_EQ(b.predictor.root_motion, a.predictor.root_motion);
+    EXPECT_EQ(b.predictor.root_acceleration_sd, a.predictor.root_acceleration_sd);
   }
+  // Every predictor key, set away from its default, survives the round trip.
+  const Scenario custom = ParseScenario(std::string(kMinimal) + R"(predictor:
+  forecaster: none
+  model: "my models/x.fsgp"
+  samples: 31
+  sampling: independent
+  update_period: 0.12
+  kappa: 1.5
+  root_motion: false
+  root_acceleration_sd: 0.125
+recording:
+  regions: false
+)",
+                                        "c.yaml");
+  const std::string custom_text = WriteScenarioYaml(custom);
+  const Scenario back = ParseScenario(custom_text, "resolved.yaml");
+  EXPECT_EQ(WriteScenarioYaml(back), custom_text);
+  EXPECT_EQ(back.predictor.forecaster, ForecasterKind::kNone);
+  EXPECT_EQ(back.predictor.model, "my models/x.fsgp");
+  EXPECT_EQ(back.predictor.samples, 31);
+  EXPECT_EQ(back.predictor.sampling, SamplingMode::kIndependent);
+  EXPECT_EQ(back.predictor.update_period, 0.12);
+  EXPECT_EQ(back.predictor.kappa, 1.5);
+  EXPECT_FALSE(back.predictor.root_motion);
+  EXPECT_EQ(back.predictor.root_acceleration_sd, 0.125);
+  EXPECT_FALSE(back.recording.regions);
+  EXPECT_THAT(custom_text, HasSubstr("root_acceleration_sd: 0.125\n"));
   // Values are written exactly and readably.
   const std::string text = WriteScenarioYaml(ParseScenario(kMinimal, "m.yaml"));
   EXPECT_THAT(text, HasSubstr("physics_timestep: 0.002\n"));

@@ -8,11 +8,15 @@
 
 #include <mujoco/mujoco.h>
 
+#include <array>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "foresight/sim/separation.h"
 
 namespace foresight::sim {
 
@@ -59,5 +63,15 @@ class OffscreenRenderer {
   std::unique_ptr<Impl> impl_;
   std::function<void(mjvScene*)> decorator_;
 };
+
+/// Appends capsules (in W) to scn as decorative geoms (safety.md 8.4: mjv_initGeom, then
+/// mjv_makeConnector; objtype mjOBJ_UNKNOWN, objid -1, category mjCAT_DECOR, segid -1). A capsule
+/// whose segment is shorter than 1e-9 m is drawn as a sphere. An rgba alpha below 0.995 draws it
+/// translucent. A capsule that contains the camera (scn->camera after mjv_updateScene) is
+/// skipped: from inside it would only tint the whole picture. Stops when scn->ngeom reaches
+/// scn->maxgeom.
+/// @returns the number of geoms added
+int AddCapsuleGeoms(mjvScene* scn, std::span<const Capsule> capsules,
+                    const std::array<float, 4>& rgba);
 
 }  // namespace foresight::sim

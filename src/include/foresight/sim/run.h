@@ -2,9 +2,22 @@
 // pick-and-place (IK -> joint-space trajectory advanced by the controller's alpha), the safety
 // controller, and the outputs written atomically into one directory:
 //   log.csv        one row per control step: t, d, closest robot link and human part, S_p,
-//                  v_dir, alpha_now, alpha, state, contact, cycles
-//   summary.json   safety.md 7 metrics that need no prediction, task cycles, wall time, real-time
-//                  factor, MuJoCo warnings, "complete" (false if interrupted or failed mid-run)
+//                  v_dir, alpha_now, alpha, state, contact, cycles, pred_age (t - t_observed of
+//                  the prediction in use; empty before the first or without a predictor),
+//                  pred_d_min (CalcPredictedSeparation of the current robot capsules and the
+//                  predicted regions; empty without a prediction)
+//   summary.json   safety.md 7 metrics, task cycles, wall time, real-time factor, MuJoCo
+//                  warnings, "complete" (false if interrupted or failed mid-run), and
+//                  "prediction" (PredictionSummary: latency, coverage/mpjpe/region size at 0.4,
+//                  1.0, 2.0 s; only the forecaster's name with forecaster none)
+// With predictor.forecaster gp the model is loaded before anything is written, and the predictor
+// updates at every control step whose index is a multiple of update_period / control_period
+// (ceil(steps / that) updates per run, 300 for 12 s at 25 Hz) from the newest replay keyframe at
+// or before t (prediction.h, seed PredictionSeed(scenario.seed, update index)); its regions go
+// into HumanOccupancy::predicted with t_observed = that keyframe's time. The reactive controller
+// does not use them yet. The video (recording.regions) draws the regions at 0.4, 1.0 and 2.0 s
+// in green, amber and red, except those wider than 1.5 m, and the overlay gives the latency and
+// every horizon's mean region radius.
 //   scenario.yaml  the resolved scenario (every default filled in)
 //   video.mp4      H.264 (recording.video and not RunOptions::no_video)
 #pragma once
@@ -15,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "foresight/sim/prediction.h"
 #include "foresight/sim/scenario.h"
 
 namespace foresight::sim {
@@ -57,12 +71,14 @@ struct RunSummary {
   bool video_written = false;
   int video_frames = 0;
   std::string video_error;
+  PredictionSummary prediction;  ///< forecaster kNone: no prediction
 
   nlohmann::json ToJson() const;
 };
 
 /// Runs the scenario and writes the outputs. Errors before the run starts (bad data, an
-/// unreachable waypoint, an unknown camera) throw InputError and write nothing; an error during
+/// unreachable waypoint, an unknown camera, a missing or corrupt predictor model) throw
+/// InputError naming the scenario file and write nothing; an error during
 /// the run writes the outputs with "complete": false and is rethrown. A video failure is reported
 /// in summary.video_error and on stderr, and the logs are still written.
 /// @throws InputError for bad input, std::exception for failures mid-run

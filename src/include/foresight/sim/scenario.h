@@ -37,14 +37,26 @@
 //     height: 480                     # optional [px]
 //     fps: 25                         # optional [1/s]
 //     overlay: true                   # optional, text overlay of d, alpha and state
+//     regions: true                   # optional, draw the predicted regions at 0.4/1/2 s
+//   predictor:                        # optional section, every key optional
+//     forecaster: gp                  # gp | none (none: no prediction)
+//     model: ""                       # empty: the committed default models/p1_6d.fsgp
+//     samples: 200                    # occupancy samples per update, [1, 10000]
+//     sampling: coherent              # coherent | independent
+//     update_period: 0.04             # [s], a multiple of control_period, <= 1
+//     kappa: 2.80                     # region radius factor on sigma (safety.md 3.2), (0, 10]
+//     root_motion: true               # constant-velocity root model (root_motion.h)
+//     root_acceleration_sd: 0.5       # [m/s^2] its unmodelled acceleration, [0, 10]
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "foresight/predictor/forecast.h"
 #include "foresight/predictor/motion_io.h"
 #include "foresight/sim/ssm.h"
 #include "foresight/sim/trajectory.h"
@@ -82,6 +94,29 @@ struct RecordingOptions {
   int height = 480;                 ///< [px], 16..4096, even
   double fps = 25.0;                ///< [1/s], (0, 120]
   bool overlay = true;              ///< draw d, alpha and controller state as text
+  bool regions = true;              ///< draw the predicted part regions at 0.4, 1.0 and 2.0 s
+};
+
+/// Which forecaster feeds HumanOccupancy::predicted.
+enum class ForecasterKind {
+  kNone,  ///< no prediction
+  kGp,    ///< the trained GP predictor (MotionPredictor) of `model`
+};
+const char* ForecasterKindToString(ForecasterKind kind);  ///< "none", "gp"
+bool StringToForecasterKind(std::string_view name, ForecasterKind* kind);
+
+/// The human-motion predictor of a run (prediction.h turns its output into regions).
+struct PredictorOptions {
+  ForecasterKind forecaster = ForecasterKind::kGp;
+  /// Model file; empty = the committed default (DefaultModelPath()). A relative path resolves
+  /// against the current directory, then against the source tree (ResolveModelPath).
+  std::string model;
+  int samples = 200;                                ///< occupancy samples, [1, 10000]
+  SamplingMode sampling = SamplingMode::kCoherent;  ///< how futures are drawn
+  double update_period = 0.04;                      ///< [s], multiple of control_period
+  double kappa = 2.80;                              ///< safety.md 3.2, (0, 10]
+  bool root_motion = true;                          ///< ApplyRootMotion; false: root frozen
+  double root_acceleration_sd = 0.5;                ///< [m/s^2], [0, 10]
 };
 
 /// One run, fully resolved (defaults filled in).
@@ -96,6 +131,7 @@ struct Scenario {
   RobotTaskOptions robot;
   ControllerOptions controller;
   RecordingOptions recording;
+  PredictorOptions predictor;
 };
 
 /// Reads and validates a scenario file. With a non-empty data_root, also checks that the

@@ -12,7 +12,7 @@
 // exceeds 0.5 m, v_h = 1.6 m/s floored at 0.5 m.
 //
 // A controller sees the robot as capsules with end-point velocities and the human only through
-// HumanOccupancy (the current true pose now; predicted regions later), and returns alpha and
+// HumanOccupancy (the current true pose and the predicted regions), and returns alpha and
 // a state every control step:
 //
 //   auto controller = MakeSafetyController(options);
@@ -195,8 +195,9 @@ struct HumanOccupancy {
   /// (kNumHumanParts) body-part capsules of the observed (k = 0) pose in HumanPart order;
   /// already sized with the body radii.
   std::vector<Capsule> current;
-  /// Forecast regions, empty until a predictor is plugged in: predicted[k - 1] holds the
-  /// kNumHumanParts part regions (radius rho of safety.md 3.2) at t_observed + k * step_dt.
+  /// Forecast regions (prediction.h CalcPredictedRegions), empty with forecaster none:
+  /// predicted[k - 1] holds the kNumHumanParts part regions (radius rho of safety.md 3.2) at
+  /// t_observed + k * step_dt. The reactive controller does not use them yet.
   std::vector<std::vector<Capsule>> predicted;
   double step_dt = 0.04;  ///< [s]
 };

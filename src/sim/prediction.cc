@@ -1,0 +1,331 @@
+// The GP predictor in the simulation (prediction.h).
+#include "foresight/sim/prediction.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numeric>
+
+#include "foresight/predictor/error.h"
+
+namespace foresight::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Root poses used for the root's velocity (RootMotionOptions::velocity_window): 0.2 s at 25 Hz.
+constexpr int kRootVelocityWindow = 5;
+constexpr double kHorizons[] = {0.4, 1.0, 2.0};
+
+/// The distinct joints of HumanPartTable (17), in table order.
+const std::vector<int>& PartJoints() {
+  static const std::vector<int> joints = [] {
+    std::vector<int> out;
+    for (const HumanPartSpec& spec : HumanPartTable()) {
+      for (int j : {spec.joint_from, spec.joint_to}) {
+        if (std::find(out.begin(), out.end(), j) == out.end()) out.push_back(j);
+      }
+    }
+    return out;
+  }();
+  return joints;
+}
+
+}  // namespace
+
+std::filesystem::path DefaultModelPath() {
+  return std::filesystem::path(FORESIGHT_MODELS_DIR) / "p1_6d.fsgp";
+}
+
+std::filesystem::path ResolveModelPath(const std::string& model,
+                                       const std::filesystem::path& scenario_file) {
+  std::vector<std::filesystem::path> candidates;
+  if (model.empty()) {
+    candidates.push_back(DefaultModelPath());
+  } else {
+    const std::filesystem::path p(model);
+    candidates.push_back(p);
+    if (p.is_relative()) {
+      candidates.push_back(std::filesystem::path(FORESIGHT_MODELS_DIR).parent_path() / p);
+    }
+  }
+  std::string looked;
+  for (const auto& c : candidates) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(c, ec)) return c;
+    looked += (looked.empty() ? "" : ", ") + c.string();
+  }
+  throw InputError(scenario_file, 0,
+                   "predictor.model '" + (model.empty() ? DefaultModelPath().string() : model) +
+                       "' not found (looked at " + looked + ")");
+}
+
+Eigen::MatrixXd BuildInputWindow(const Motion& motion, int start_frame, int keyframe,
+                                 int num_input_frames) {
+  FORESIGHT_THROW_UNLESS(num_input_frames >= 1);
+  FORESIGHT_THROW_UNLESS(keyframe >= 0 && start_frame >= 0);
+  const long newest = start_frame + 2L * keyframe;
+  FORESIGHT_THROW_UNLESS(newest < motion.num_frames(), "keyframe past the recording's end");
+  // The recording's first frame of the same parity: the 25 Hz series of the replay starts there.
+  const long first = start_frame % 2;
+  Eigen::MatrixXd window(motion.values.rows(), num_input_frames);
+  for (int i = 0; i < num_input_frames; ++i) {
+    const long f = newest - 2L * (num_input_frames - 1 - i);
+    window.col(i) = motion.values.col(std::max(f, first));
+  }
+  return window;
+}
+
+bool PredictedRegionOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error != nullptr) *error = "PredictedRegionOptions::" + message;
+    return false;
+  };
+  if (!(kappa > 0.0) || !std::isfinite(kappa)) return fail("kappa must be finite and > 0");
+  if (!(human_uncertainty >= 0.0) || !std::isfinite(human_uncertainty)) {
+    return fail("human_uncertainty must be finite and >= 0");
+  }
+  return body.IsValid(error);
+}
+
+std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupancy_W,
+                                                       const PredictedRegionOptions& options) {
+  std::string error;
+  FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
+  const int F = occupancy_W.num_steps();
+  FORESIGHT_THROW_UNLESS(F >= 1, "the occupancy has no predicted step");
+  FORESIGHT_THROW_UNLESS(static_cast<int>(occupancy_W.sigma_p_HJ.size()) == F + 1,
+                         "mean and sigma step counts differ");
+  for (int k = 0; k <= F; ++k) {
+    FORESIGHT_THROW_UNLESS(occupancy_W.mean_p_HJ[k].cols() == kNumJoints &&
+                               occupancy_W.sigma_p_HJ[k].cols() == kNumJoints,
+                           "occupancy positions must be 3 x 32");
+  }
+  const auto table = HumanPartTable();
+  std::vector<std::vector<Capsule>> regions(F, std::vector<Capsule>(table.size()));
+  for (int k = 1; k <= F; ++k) {
+    const Eigen::Matrix3Xd& mu = occupancy_W.mean_p_HJ[k];
+    const Eigen::Matrix3Xd& sigma = occupancy_W.sigma_p_HJ[k];
+    // The motion from k to k + 1 (for the last step, from F - 1 to F).
+    const Eigen::Matrix3Xd& from = occupancy_W.mean_p_HJ[k < F ? k : F - 1];
+    const Eigen::Matrix3Xd& to = occupancy_W.mean_p_HJ[k < F ? k + 1 : F];
+    for (size_t i = 0; i < table.size(); ++i) {
+      const HumanPartSpec& spec = table[i];
+      const double r_part = HumanPartRadius(spec.part, options.body);
+      const int a = spec.joint_from, b = spec.joint_to;
+      const double rho_a =
+          options.kappa * sigma.col(a).maxCoeff() + r_part + options.human_uncertainty;
+      const double rho_b =
+          options.kappa * sigma.col(b).maxCoeff() + r_part + options.human_uncertainty;
+      const double displacement =
+          std::max((to.col(a) - from.col(a)).norm(), (to.col(b) - from.col(b)).norm());
+      regions[k - 1][i] =
+          Capsule{mu.col(a), mu.col(b), std::max(rho_a, rho_b) + 0.5 * displacement};
+    }
+  }
+  return regions;
+}
+
+double CalcPredictedSeparation(std::span<const Capsule> robot,
+                               const std::vector<std::vector<Capsule>>& regions) {
+  double d_min = kInf;
+  for (const auto& step : regions) {
+    for (const Capsule& r : robot) {
+      for (const Capsule& h : step) d_min = std::min(d_min, CalcCapsuleDistance(r, h).distance);
+    }
+  }
+  return d_min;
+}
+
+std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules) {
+  auto inside = [](const Capsule& a, const Capsule& b) {
+    for (const Eigen::Vector3d* end : {&a.p0, &a.p1}) {
+      if (CalcSegmentClosestPoints(*end, *end, b.p0, b.p1).distance + a.radius > b.radius) {
+        return false;
+      }
+    }
+    return true;
+  };
+  std::vector<Capsule> out;
+  for (size_t i = 0; i < capsules.size(); ++i) {
+    bool redundant = false;
+    for (size_t j = 0; j < capsules.size() && !redundant; ++j) {
+      if (j == i || !inside(capsules[i], capsules[j])) continue;
+      // Mutually contained (equal) capsules: keep the first of them.
+      redundant = !(inside(capsules[j], capsules[i]) && i < j);
+    }
+    if (!redundant) out.push_back(capsules[i]);
+  }
+  return out;
+}
+
+std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index) {
+  // splitmix64 of the seed, then of the index mixed in.
+  auto mix = [](std::uint64_t z) {
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  return mix(mix(scenario_seed) ^ static_cast<std::uint64_t>(update_index));
+}
+
+HumanPredictor::HumanPredictor(MotionPredictor predictor, const PredictorOptions& options,
+                               const PredictedRegionOptions& regions)
+    : predictor_(std::move(predictor)), options_(options), regions_(regions) {
+  std::string error;
+  FORESIGHT_THROW_UNLESS(regions.IsValid(&error), error);
+  FORESIGHT_THROW_UNLESS(options.samples >= 1, "PredictorOptions::samples must be >= 1");
+  FORESIGHT_THROW_UNLESS(options.root_acceleration_sd >= 0.0,
+                         "PredictorOptions::root_acceleration_sd must be >= 0");
+}
+
+PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
+                                        const HumanReplay& replay, int keyframe,
+                                        std::uint64_t seed) const {
+  FORESIGHT_THROW_UNLESS(keyframe >= 0 && keyframe < replay.num_keyframes());
+  PredictionUpdate out;
+  out.keyframe = keyframe;
+  out.t_observed = keyframe * HumanReplay::kKeyframeDt;
+  // The input and the replay's poses are prepared outside the timed part: a tracker delivers
+  // them; the latency is the predictor's own work.
+  const Eigen::MatrixXd past =
+      BuildInputWindow(motion, start_frame, keyframe, predictor_.num_input_frames());
+  std::vector<Eigen::Isometry3d> past_X_WH;
+  RootMotionOptions root;
+  root.velocity_window = kRootVelocityWindow;
+  root.acceleration_sd = options_.root_acceleration_sd;
+  root.pose_dt = HumanReplay::kKeyframeDt;
+  root.up = Eigen::Vector3d::UnitZ();
+  HumanPose pose;
+  const int oldest = options_.root_motion ? std::max(0, keyframe - kRootVelocityWindow) : keyframe;
+  for (int k = oldest; k <= keyframe; ++k) {
+    replay.CalcKeyframePose(k, &pose);
+    past_X_WH.push_back(pose.X_WH);
+  }
+  if (!options_.root_motion) root.acceleration_sd = 0.0;
+
+  const auto start = Clock::now();
+  const Forecast forecast = predictor_.CalcForecast(past);
+  SamplingOptions sampling;
+  sampling.num_samples = options_.samples;
+  sampling.mode = options_.sampling;
+  sampling.seed = seed;
+  const Occupancy occupancy_H = predictor_.CalcOccupancy(forecast, past.rightCols(1), sampling);
+  out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
+  out.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  out.regions = CalcPredictedRegions(out.occupancy_W, regions_);
+  return out;
+}
+
+std::span<const double> PredictionMetricHorizons() { return kHorizons; }
+
+PredictionMetrics::PredictionMetrics(const PredictorOptions& options, std::string model_path,
+                                     double duration)
+    : duration_(duration) {
+  summary_.forecaster = options.forecaster;
+  summary_.model = std::move(model_path);
+  summary_.samples = options.samples;
+  summary_.sampling = options.sampling;
+  summary_.update_period = options.update_period;
+  summary_.kappa = options.kappa;
+  summary_.root_motion = options.root_motion;
+  for (double h : kHorizons) {
+    HorizonMetrics m;
+    m.horizon = h;
+    m.step = static_cast<int>(std::lround(h / HumanReplay::kKeyframeDt));
+    summary_.horizons.push_back(m);
+  }
+  const size_t n = summary_.horizons.size();
+  covered_.assign(n, 0.0);
+  error_sum_.assign(n, 0.0);
+  radius_sum_.assign(n, 0.0);
+  joints_counted_.assign(n, 0);
+}
+
+void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& replay) {
+  ++summary_.num_updates;
+  latencies_ms_.push_back(update.latency_ms);
+  const auto& joints = PartJoints();
+  for (size_t h = 0; h < summary_.horizons.size(); ++h) {
+    HorizonMetrics& m = summary_.horizons[h];
+    if (update.t_observed + m.horizon > duration_ + 1e-9) continue;
+    if (m.step > update.occupancy_W.num_steps()) continue;
+    const int truth_keyframe = update.keyframe + m.step;
+    if (truth_keyframe >= replay.num_keyframes()) continue;
+    replay.CalcKeyframePose(truth_keyframe, &truth_);
+    const Eigen::Matrix3Xd& mean = update.occupancy_W.mean_p_HJ[m.step];
+    const Eigen::Matrix3Xd& sigma = update.occupancy_W.sigma_p_HJ[m.step];
+    for (int j : joints) {
+      const double error = (truth_.p_WJ.col(j) - mean.col(j)).norm();
+      error_sum_[h] += error;
+      covered_[h] += error <= summary_.kappa * sigma.col(j).maxCoeff() ? 1.0 : 0.0;
+      ++joints_counted_[h];
+    }
+    double radius = 0.0;
+    for (const Capsule& c : update.regions[m.step - 1]) radius += c.radius;
+    radius_sum_[h] += radius / static_cast<double>(update.regions[m.step - 1].size());
+    ++m.num_updates;
+  }
+}
+
+PredictionSummary PredictionMetrics::Summary() const {
+  PredictionSummary s = summary_;
+  if (!latencies_ms_.empty()) {
+    std::vector<double> sorted = latencies_ms_;
+    std::sort(sorted.begin(), sorted.end());
+    const size_t n = sorted.size();
+    s.latency_ms_mean = std::accumulate(sorted.begin(), sorted.end(), 0.0) / n;
+    s.latency_ms_median = n % 2 == 1 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+    s.latency_ms_max = sorted.back();
+  }
+  for (size_t h = 0; h < s.horizons.size(); ++h) {
+    HorizonMetrics& m = s.horizons[h];
+    if (m.num_updates == 0) continue;
+    m.coverage = covered_[h] / joints_counted_[h];
+    m.mpjpe = error_sum_[h] / joints_counted_[h];
+    m.region_radius_mean = radius_sum_[h] / m.num_updates;
+  }
+  return s;
+}
+
+nlohmann::json PredictionSummary::ToJson() const {
+  nlohmann::json j;
+  j["forecaster"] = ForecasterKindToString(forecaster);
+  if (forecaster == ForecasterKind::kNone) {
+    j["note"] = "no prediction (predictor.forecaster: none)";
+    return j;
+  }
+  j["model"] = model;
+  j["samples"] = samples;
+  j["sampling"] = SamplingModeToString(sampling);
+  j["update_period"] = update_period;
+  j["kappa"] = kappa;
+  j["root_motion"] = root_motion;
+  j["num_updates"] = num_updates;
+  j["latency_ms"] = {
+      {"mean", latency_ms_mean}, {"median", latency_ms_median}, {"max", latency_ms_max}};
+  nlohmann::json horizons = nlohmann::json::object();
+  for (const HorizonMetrics& m : this->horizons) {
+    char key[16];
+    std::snprintf(key, sizeof(key), "%.1f", m.horizon);
+    nlohmann::json h;
+    h["step"] = m.step;
+    h["num_updates"] = m.num_updates;
+    // No update reached this horizon inside the run: no numbers rather than zeros.
+    auto value = [&](double v) { return m.num_updates > 0 ? nlohmann::json(v) : nlohmann::json(); };
+    h["coverage"] = value(m.coverage);
+    h["mpjpe"] = value(m.mpjpe);
+    h["region_radius_mean"] = value(m.region_radius_mean);
+    horizons[key] = h;
+  }
+  j["horizons"] = horizons;
+  j["coverage_note"] =
+      "coverage: fraction of the true joint positions (17 joints of the body parts) inside the "
+      "joint sphere of radius kappa * max sigma; body radii and Z_d are not included";
+  return j;
+}
+
+}  // namespace foresight::sim
