@@ -20,6 +20,14 @@ namespace {
 
 class RenderTest : public testing::MujocoTest {};
 
+/// Render options of a small frame from the overview camera.
+RenderOptions SmallFrame(int width, int height) {
+  RenderOptions options;
+  options.width = width;
+  options.height = height;
+  return options;
+}
+
 /// Number of distinct colours in an RGB image.
 int CountColours(const std::vector<unsigned char>& rgb) {
   std::set<int> colours;
@@ -31,10 +39,7 @@ int CountColours(const std::vector<unsigned char>& rgb) {
 
 TEST_F(RenderTest, FrameHasTheRequestedSizeAndIsNotBlank) {
   Scene scene;
-  RenderOptions options;
-  options.width = 160;
-  options.height = 120;
-  OffscreenRenderer renderer(scene.model(), options);
+  OffscreenRenderer renderer(scene.model(), SmallFrame(160, 120));
   std::vector<unsigned char> rgb;
   renderer.Render(scene.model(), scene.mutable_data(), {}, &rgb);
   ASSERT_EQ(rgb.size(), 160u * 120u * 3u);
@@ -97,10 +102,7 @@ TEST_F(RenderTest, CapsuleGeomsAreDecorAndStayBelowMaxgeom) {
 
 TEST_F(RenderTest, DecoratorRegionsShowInTheFrame) {
   Scene scene;
-  RenderOptions options;
-  options.width = 160;
-  options.height = 120;
-  OffscreenRenderer renderer(scene.model(), options);
+  OffscreenRenderer renderer(scene.model(), SmallFrame(160, 120));
   std::vector<unsigned char> plain, decorated;
   renderer.Render(scene.model(), scene.mutable_data(), {}, &plain);
   // A translucent green sphere on the table top in front of the overview camera.
@@ -120,10 +122,7 @@ TEST_F(RenderTest, RowsAreTopFirst) {
   // From the overview camera the floor fills the bottom of the image and the sky (MuJoCo's
   // black background) the top: the top row is darker than the bottom row.
   Scene scene;
-  RenderOptions options;
-  options.width = 64;
-  options.height = 48;
-  OffscreenRenderer renderer(scene.model(), options);
+  OffscreenRenderer renderer(scene.model(), SmallFrame(64, 48));
   std::vector<unsigned char> rgb;
   renderer.Render(scene.model(), scene.mutable_data(), {}, &rgb);
   auto row_sum = [&](int y) {
@@ -160,10 +159,7 @@ int FfprobeFrameCount(const std::filesystem::path& path) {
 
 TEST_F(RenderTest, VideoEncoderWritesAnMp4WithEveryFrame) {
   Scene scene;
-  RenderOptions options;
-  options.width = 160;
-  options.height = 120;
-  OffscreenRenderer renderer(scene.model(), options);
+  OffscreenRenderer renderer(scene.model(), SmallFrame(160, 120));
   const auto path = foresight::testing::ScratchDir() / "clip.mp4";
   VideoOptions video;
   video.width = 160;
