@@ -1,4 +1,4 @@
-# S9 walks into the cell: the recording's root motion carries the person from 2.5 m away toward
+# S9 walks into the cell: the recording's root motion carries the person from 2.2 m away toward
 # the table while the robot keeps picking and placing; the reactive controller slows and stops it.
 name: walking_approach
 seed: 1
@@ -11,7 +11,7 @@ data:
   start_frame: 0
   duration: 12.0
 person:
-  position: [2.5, 0.0, 0.0]   # on the floor, 2.5 m in front of the robot
+  position: [2.2, 0.0, 0.0]   # on the floor, 2.2 m in front of the robot
   yaw_deg: 180                # walking toward the robot (-x)
   apply_root_motion: true
 robot:

@@ -37,7 +37,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // longer horizons' regions are larger and enclose the shorter ones, so they are fainter: the
 // overlapping layers of one horizon add up, and the person and the nearer regions must show.
 constexpr std::array<std::array<float, 4>, 3> kRegionRgba = {
-    {{0.20f, 0.85f, 0.30f, 0.25f}, {0.95f, 0.75f, 0.10f, 0.12f}, {0.90f, 0.20f, 0.20f, 0.08f}}};
+    {{0.20f, 0.85f, 0.30f, 0.12f}, {0.95f, 0.75f, 0.10f, 0.08f}, {0.90f, 0.20f, 0.20f, 0.05f}}};
 
 // Regions wider than this are not drawn: the 1 s and 2 s regions of a walking person (about 1 m
 // and 3 m, mostly the root model's acceleration term) would cover the picture, hide the robot and
