@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <vector>
 
+#include "foresight/predictor/model_file.h"
 #include "foresight/predictor/motion_io.h"
+#include "foresight/sim/prediction.h"
 #include "foresight/sim/render.h"
 #include "foresight/sim/replay.h"
 #include "foresight/sim/run.h"
@@ -84,6 +86,24 @@ void BM_RunScenarioNoVideo(benchmark::State& state) {
   state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RunScenarioNoVideo)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One prediction update of a run (25 Hz): the default model's forecast, the occupancy from 200
+// samples, the constant-velocity root into W and the part regions (what summary.json's
+// prediction.latency_ms times, plus the regions).
+void BM_PredictionUpdate(benchmark::State& state) {
+  ReplayOptions replay_options;
+  replay_options.position = Eigen::Vector3d(2.2, 0, 0);
+  replay_options.apply_root_motion = true;
+  const HumanReplay replay(S9Walking(), 0, 20.0, replay_options);
+  const HumanPredictor predictor(MotionPredictor(LoadPredictorModel(DefaultModelPath())),
+                                 PredictorOptions{});
+  int k = 0, update = 0;
+  for (auto _ : state) {
+    k = (k + 1) % replay.num_keyframes();
+    benchmark::DoNotOptimize(predictor.Update(S9Walking(), 0, replay, k, update++));
+  }
+}
+BENCHMARK(BM_PredictionUpdate)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One 640x480 frame from the overview camera (state.range(0): shadows on/off).
 void BM_Render640x480(benchmark::State& state) {
