@@ -11,6 +11,7 @@
 #include "foresight/predictor/allocator.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/forecast.h"
+#include "foresight/predictor/skeleton.h"
 
 namespace foresight {
 namespace {
@@ -92,6 +93,22 @@ void BM_SamplePositions(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(f.predictor->SamplePositions(forecast, options));
 }
 BENCHMARK(BM_SamplePositions)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+// The evaluation's path: the 16 kept joints of 1000 samples straight from the sampler.
+void BM_SampleJointPositions(benchmark::State& state) {
+  omp_set_num_threads(1);
+  const Fixture& f = GetFixture();
+  const Forecast forecast = f.predictor->CalcForecast(f.past);
+  const int n = static_cast<int>(state.range(0));
+  const SamplingOptions options{n, SamplingMode::kCoherent, 1};
+  const auto kept = KeptJoints();
+  std::vector<double> out(static_cast<std::size_t>(n) * forecast.num_steps * kept.size() * 3);
+  for (auto _ : state) {
+    f.predictor->SampleJointPositions(forecast, options, kept, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+}
+BENCHMARK(BM_SampleJointPositions)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace foresight

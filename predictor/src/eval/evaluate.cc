@@ -178,6 +178,21 @@ std::vector<Eigen::MatrixXd> GpForecaster::SampleFutures(
   return predictor_->SampleFeatures(forecast, SamplingOptions{num_samples, mode_, seed});
 }
 
+PositionSamples GpForecaster::SampleKeptPositions(const Eigen::Ref<const Eigen::MatrixXd>& past,
+                                                  int num_output_frames, int num_samples,
+                                                  std::uint64_t seed, int /*batch*/) const {
+  const int H = predictor_->num_input_frames();
+  CheckPast(past, H);
+  FORESIGHT_THROW_UNLESS(num_output_frames == predictor_->num_output_frames(),
+                         "the model forecasts " + std::to_string(predictor_->num_output_frames()) +
+                             " frames, the protocol needs " + std::to_string(num_output_frames));
+  const Forecast forecast = predictor_->CalcForecast(past.rightCols(H));
+  PositionSamples x(num_samples, num_output_frames, kNumKeptPositions);
+  predictor_->SampleJointPositions(forecast, SamplingOptions{num_samples, mode_, seed},
+                                   KeptJoints(), std::span<double>(x.data(), x.size()));
+  return x;
+}
+
 GpMeanForecaster::GpMeanForecaster(std::shared_ptr<const MotionPredictor> predictor)
     : predictor_(std::move(predictor)) {
   FORESIGHT_THROW_UNLESS(predictor_ != nullptr, "null predictor");
@@ -339,6 +354,21 @@ PositionSamples FeaturesToPositions(Representation rep,
   return out;
 }
 
+PositionSamples Forecaster::SampleKeptPositions(const Eigen::Ref<const Eigen::MatrixXd>& past,
+                                                int num_output_frames, int num_samples,
+                                                std::uint64_t seed, int batch) const {
+  FORESIGHT_THROW_UNLESS(batch >= 1, "batch must be >= 1");
+  PositionSamples x(num_samples, num_output_frames, kNumKeptPositions);
+  const std::size_t per_sample =
+      static_cast<std::size_t>(num_output_frames) * kNumKeptPositions * 3;
+  DrawInBatches(*this, past, num_output_frames, num_samples, batch, seed,
+                [&](int first, const std::vector<Eigen::MatrixXd>& features) {
+                  const PositionSamples p = FeaturesToPositions(representation(), features);
+                  std::copy(p.data(), p.data() + p.size(), x.data() + first * per_sample);
+                });
+  return x;
+}
+
 Eigen::VectorXd CalcP2WindowError(const Eigen::Ref<const Eigen::MatrixXd>& truth_values,
                                   std::span<const Eigen::Matrix3d> R_PJ_predicted) {
   FORESIGHT_THROW_UNLESS(truth_values.rows() == kArchiveValuesPerFrame, "truth is not 99 x F");
@@ -404,16 +434,8 @@ P1Result EvaluateP1(const ForecasterList& methods, const MotionSet& test_set,
         const Eigen::MatrixXd past = values.middleCols(ref.start, H);
         const PositionTrajectory truth = TruePositions(TrueFutureValues(test_set, ref, shape));
         for (int m = 0; m < M; ++m) {
-          const Forecaster& method = *methods[m];
-          const int N = num_samples[m];
-          PositionSamples x(N, F, kNumKeptPositions);
-          const std::size_t per_sample = static_cast<std::size_t>(F) * kNumKeptPositions * 3;
-          DrawInBatches(
-              method, past, F, N, options.sample_batch, DeriveWindowSeed(options.seed, w, m),
-              [&](int first, const std::vector<Eigen::MatrixXd>& features) {
-                const PositionSamples p = FeaturesToPositions(method.representation(), features);
-                std::copy(p.data(), p.data() + p.size(), x.data() + first * per_sample);
-              });
+          const PositionSamples x = methods[m]->SampleKeptPositions(
+              past, F, num_samples[m], DeriveWindowSeed(options.seed, w, m), options.sample_batch);
           (*state)[m].AddWindow(w, selection.ids[w].action, x, truth);
         }
       },

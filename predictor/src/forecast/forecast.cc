@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/kinematics.h"
@@ -242,7 +243,7 @@ PositionTrajectories MotionPredictor::SamplePositions(const Forecast& forecast,
   return out;
 }
 
-namespace {
+namespace internal {
 
 // Structure-of-arrays forward kinematics over N samples at once: every rotation entry and
 // position coordinate of a joint is an array over samples, so each operation is a vector loop.
@@ -352,38 +353,46 @@ class BatchKinematics {
   std::array<int, kNumJoints> rotation_of_{};     // the joint whose G_ holds R_HJ of joint j
 };
 
-}  // namespace
+}  // namespace internal
 
-Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
-                                         const Eigen::Ref<const Eigen::VectorXd>& last_values,
-                                         const SamplingOptions& options) const {
+void MotionPredictor::ForEachSampledStep(
+    const Forecast& forecast, const SamplingOptions& options,
+    const std::function<void(int, const internal::BatchKinematics&)>& visit) const {
   FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
   const FeatureNormalization& norm = model_.norm;
-  const int G = forecast.num_groups, F = forecast.num_steps, N = options.num_samples;
-
+  const int G = forecast.num_groups, F = forecast.num_steps;
   // The same draws as SampleFeatures(forecast, options), one step at a time.
   StepSampler sampler(forecast, options);
+  const int N = options.num_samples;
   Eigen::MatrixXd draws;  // (N x G) of the current step
   std::vector<int> group_of(norm.num_features(), -1);
   for (int g = 0; g < G; ++g) group_of[norm.active[g]] = g;
-
-  Occupancy occ;
-  occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
-  occ.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
-  occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
-  occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
-  BatchKinematics fk(norm.representation, N);
+  internal::BatchKinematics fk(norm.representation, N);
   std::vector<Eigen::ArrayXd> constants(norm.num_features());  // the pruned features' values
   for (int f = 0; f < norm.num_features(); ++f) {
     if (group_of[f] < 0) constants[f].setConstant(N, norm.feature_mean(f));
   }
-  std::array<Eigen::ArrayXd, 3> centred;
   for (int t = 0; t < F; ++t) {
     sampler.Draw(t, &draws);
     fk.Calc([&](int f) {
       const int g = group_of[f];
       return g >= 0 ? draws.col(g).data() : constants[f].data();
     });
+    visit(t, fk);
+  }
+}
+
+Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
+                                         const Eigen::Ref<const Eigen::VectorXd>& last_values,
+                                         const SamplingOptions& options) const {
+  const int F = forecast.num_steps, N = options.num_samples;
+  Occupancy occ;
+  occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
+  occ.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
+  occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
+  occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
+  std::array<Eigen::ArrayXd, 3> centred;
+  ForEachSampledStep(forecast, options, [&](int t, const internal::BatchKinematics& fk) {
     for (int j = 0; j < kNumJoints; ++j) {
       // Two passes (mean, then centred products): the hips barely move, and sums of squares
       // minus squared means would cancel catastrophically.
@@ -398,8 +407,31 @@ Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
       }
       occ.sigma_p_HJ[t + 1].col(j) = cov.diagonal().cwiseSqrt();
     }
-  }
+  });
   return occ;
+}
+
+void MotionPredictor::SampleJointPositions(const Forecast& forecast, const SamplingOptions& options,
+                                           std::span<const int> joints,
+                                           std::span<double> out) const {
+  const int F = forecast.num_steps, N = options.num_samples;
+  const int J = static_cast<int>(joints.size());
+  for (const int j : joints) {
+    FORESIGHT_THROW_UNLESS(j >= 0 && j < kNumJoints, "joint " + std::to_string(j));
+  }
+  FORESIGHT_THROW_UNLESS(out.size() == static_cast<std::size_t>(N) * F * J * 3,
+                         "out has " + std::to_string(out.size()) + " values, expected N F J 3 = " +
+                             std::to_string(static_cast<std::size_t>(N) * F * J * 3));
+  ForEachSampledStep(forecast, options, [&](int t, const internal::BatchKinematics& fk) {
+    for (int i = 0; i < J; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        const double* p = fk.p(joints[i], c).data();
+        double* o = out.data() + (static_cast<std::size_t>(t) * J + i) * 3 + c;
+        const std::size_t stride = static_cast<std::size_t>(F) * J * 3;
+        for (int n = 0; n < N; ++n) o[n * stride] = p[n];
+      }
+    }
+  });
 }
 
 }  // namespace foresight

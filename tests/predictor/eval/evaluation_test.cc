@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -44,6 +45,29 @@ TEST(EvaluationTest, FastKinematicsMatchesTheLibrary) {
       }
     }
   }
+}
+
+TEST(EvaluationTest, GpKeptPositionsMatchTheFeaturePath) {
+  const auto predictor = std::make_shared<const MotionPredictor>(testing::MakeRandomModel(12, 50));
+  const Eigen::MatrixXd past = S9().motions.at(0).values.middleCols(100, 12);
+  for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
+    const GpForecaster gp(predictor, mode);
+    // The override samples positions directly; the feature path is FK of SampleFutures.
+    const PositionSamples fast = gp.SampleKeptPositions(past, 50, 9, 5, 4);
+    const PositionSamples slow =
+        FeaturesToPositions(gp.representation(), gp.SampleFutures(past, 50, 9, 5));
+    ASSERT_EQ(fast.size(), slow.size());
+    double worst = 0.0;
+    for (std::size_t i = 0; i < fast.size(); ++i) {
+      worst = std::max(worst, std::abs(fast.data()[i] - slow.data()[i]));
+    }
+    EXPECT_LT(worst, 1e-12) << SamplingModeToString(mode);
+  }
+  // The base class's blocks: any batch size gives well-formed positions of the same shape.
+  const ZeroVelocityForecaster zero(Representation::kSixD);
+  const PositionSamples z = zero.SampleKeptPositions(past, 50, 3, 1, 2);
+  EXPECT_EQ(z.num_samples(), 3);
+  EXPECT_EQ(z(2, 49, 5, 1), z(0, 0, 5, 1));  // zero velocity: every frame the last observed
 }
 
 TEST(EvaluationTest, ConstantVelocityExtrapolatesFeatures) {

@@ -218,5 +218,38 @@ TEST(ForecastTest, OccupancyAgreesWithSampledPositions) {
   EXPECT_NEAR(occ.sigma_p_HJ[50].col(1).maxCoeff(), 0.0, 1e-9);
 }
 
+TEST(ForecastTest, SampledJointPositionsMatchSamplePositions) {
+  const MotionPredictor predictor(testing::MakeRandomModel());
+  const Forecast f = predictor.CalcForecast(PastValues(250));
+  for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
+    const SamplingOptions options{7, mode, 13};
+    const std::vector<int> joints = {19, 3, 0, 27};  // any order, the root included
+    std::vector<double> out(7 * 50 * joints.size() * 3, NAN);
+    predictor.SampleJointPositions(f, options, joints, out);
+    // The per-sample FK of SamplePositions is an independent implementation.
+    const PositionTrajectories traj = predictor.SamplePositions(f, options);
+    double worst = 0.0;
+    for (int n = 0; n < 7; ++n) {
+      for (int t = 0; t < 50; ++t) {
+        for (std::size_t i = 0; i < joints.size(); ++i) {
+          for (int c = 0; c < 3; ++c) {
+            const double got = out[((n * 50 + t) * joints.size() + i) * 3 + c];
+            worst = std::max(worst, std::abs(got - traj.p_HJ[n][t](c, joints[i])));
+          }
+        }
+      }
+    }
+    EXPECT_LT(worst, 1e-12) << SamplingModeToString(mode);
+  }
+  std::vector<double> wrong(10);
+  const std::vector<int> one = {19};
+  EXPECT_THROW(predictor.SampleJointPositions(f, {7, SamplingMode::kCoherent, 1}, one, wrong),
+               std::invalid_argument);
+  const std::vector<int> bad = {32};
+  std::vector<double> out(7 * 50 * 3);
+  EXPECT_THROW(predictor.SampleJointPositions(f, {7, SamplingMode::kCoherent, 1}, bad, out),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace foresight

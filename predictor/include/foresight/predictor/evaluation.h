@@ -56,6 +56,12 @@ class Forecaster {
   virtual std::vector<Eigen::MatrixXd> SampleFutures(const Eigen::Ref<const Eigen::MatrixXd>& past,
                                                      int num_output_frames, int num_samples,
                                                      std::uint64_t seed) const = 0;
+  /// Positions of the 16 kept joints of num_samples futures (FeaturesToPositions layout). The
+  /// default draws SampleFutures in blocks of `batch` samples (block b seeded from seed and b)
+  /// and runs FK on each; a forecaster with a faster path to positions overrides it. Thread-safe.
+  virtual PositionSamples SampleKeptPositions(const Eigen::Ref<const Eigen::MatrixXd>& past,
+                                              int num_output_frames, int num_samples,
+                                              std::uint64_t seed, int batch) const;
 };
 
 /// The trained GP (MotionPredictor::CalcForecast then SampleFeatures in the given mode).
@@ -71,6 +77,11 @@ class GpForecaster final : public Forecaster {
   std::vector<Eigen::MatrixXd> SampleFutures(const Eigen::Ref<const Eigen::MatrixXd>& past,
                                              int num_output_frames, int num_samples,
                                              std::uint64_t seed) const override;
+  /// All samples at once through MotionPredictor::SampleJointPositions (batch is not needed:
+  /// no feature matrices are held). The draws are SampleFutures(past, F, N, seed)'s.
+  PositionSamples SampleKeptPositions(const Eigen::Ref<const Eigen::MatrixXd>& past,
+                                      int num_output_frames, int num_samples, std::uint64_t seed,
+                                      int batch) const override;
 
  private:
   std::shared_ptr<const MotionPredictor> predictor_;
