@@ -32,6 +32,16 @@ def times(n):
     return [(k + 1) / FPS for k in range(n)]
 
 
+def label(ax, xlabel, ylabel, title=None, **legend):
+    """Axis labels, a light grid and the legend (legend: keyword arguments of ax.legend)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(**legend)
+
+
 def save(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -52,10 +62,7 @@ def plot_p1(m, out):
     axes[0].set_title("KDE NLL, 16 kept joints (hips degenerate)")
     axes[1].set_title("KDE NLL, 14 joints (without hips)")
     for ax in axes:
-        ax.set_xlabel("horizon [s]")
-        ax.set_ylabel("NLL (sum over joints)")
-        ax.grid(alpha=0.3)
-        ax.legend()
+        label(ax, "horizon [s]", "NLL (sum over joints)")
     fig.suptitle(f"P1, {windows} windows")
     save(fig, os.path.join(out, "kde_nll.png"))
 
@@ -69,11 +76,7 @@ def plot_p1(m, out):
                 ax.plot(times(len(crps["joints32"])), crps["joints32"], color="C0", alpha=0.5,
                         label=name + " (32 zero-filled)")
     ax.axhline(0.021, color="k", lw=0.8, ls="--", label="paper mean 0.021")
-    ax.set_xlabel("horizon [s]")
-    ax.set_ylabel("CRPS [m]")
-    ax.set_title(f"CRPS per coordinate, P1, {windows} windows")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, "horizon [s]", "CRPS [m]", f"CRPS per coordinate, P1, {windows} windows", fontsize=8)
     save(fig, os.path.join(out, "crps.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -89,11 +92,8 @@ def plot_p1(m, out):
     for key in colors:
         ax.axhline(int(key) / 100.0, color=colors[key], lw=0.8, ls=":")
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel("horizon [s]")
-    ax.set_ylabel("empirical coverage (14 joints)")
-    ax.set_title("Coverage of central intervals (dotted: nominal)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    label(ax, "horizon [s]", "empirical coverage (14 joints)",
+          "Coverage of central intervals (dotted: nominal)", fontsize=7, ncol=2)
     save(fig, os.path.join(out, "coverage.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -124,11 +124,8 @@ def plot_p2(m, out):
     ms = m["report_ms"]
     for (name, row), c in zip(m["published"].items(), ["C2", "C5", "C6"]):
         ax.plot(ms, row, "o", color=c, mfc="none", label=f"{name} (published, 15 actions)")
-    ax.set_xlabel("horizon [ms]")
-    ax.set_ylabel("MAE [rad]")
-    ax.set_title(f"P2 MAE, mean of {len(m['selection']['actions'])} actions")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    label(ax, "horizon [ms]", "MAE [rad]", f"P2 MAE, mean of {len(m['selection']['actions'])} actions",
+          fontsize=7)
     save(fig, os.path.join(out, "mae.png"))
 
 

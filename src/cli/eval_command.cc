@@ -74,16 +74,23 @@ void MakePlots(const std::filesystem::path& out) {
 
 // The window behind the paper-style figure of sampled skeletons (plot_eval.py skeletons.png):
 // S9 walking, 50 coherent samples, in the same predict JSON as `foresight predict --json`.
-void WriteSkeletonStrip(const MotionPredictor& predictor, const std::filesystem::path& root,
+void WriteSkeletonStrip(const MotionPredictor& predictor, const MotionSet& test,
                         const EvalCommandOptions& o, const std::filesystem::path& out) {
   WindowForecastRequest request;
   request.id = SequenceId{"S9", "walking", 1};
   request.frame = 300;
   request.samples = 50;
   request.seed = o.seed;
+  // The recording is in the P1 test set already loaded (25 Hz).
+  const int index = test.Find(request.id);
+  if (index < 0) {
+    std::printf("skeleton figure skipped: %s is not in this copy of the archive\n",
+                request.id.ToString().c_str());
+    return;
+  }
   try {
-    const Motion motion = DownsampleTo25Hz(ReadMotion(root, request.id));
-    const nlohmann::json strip = MakeWindowForecastJson(predictor, motion, request, o.model);
+    const nlohmann::json strip =
+        MakeWindowForecastJson(predictor, test.motions[index], request, o.model);
     WriteFileAtomically(out / "skeleton_strip.json", strip.dump() + "\n");
     std::printf("wrote %s (%s frame %d, 50 samples)\n", (out / "skeleton_strip.json").c_str(),
                 request.id.ToString().c_str(), request.frame);
@@ -223,7 +230,7 @@ void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line
   WriteFileAtomically(out / "metrics.json", json);
   WriteFileAtomically(out / "report.md", md);
   std::printf("wrote %s and %s\n", (out / "metrics.json").c_str(), (out / "report.md").c_str());
-  if (protocol == Protocol::kP1) WriteSkeletonStrip(*predictor, root, o, out);
+  if (protocol == Protocol::kP1) WriteSkeletonStrip(*predictor, test, o, out);
   if (!o.no_plots) MakePlots(out);
 }
 

@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include "foresight/predictor/error.h"
+#include "foresight/predictor/random.h"
 
 namespace foresight::sim {
 namespace {
@@ -163,13 +164,7 @@ std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules) 
 
 std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index) {
   // splitmix64 of the seed, then of the index mixed in.
-  auto mix = [](std::uint64_t z) {
-    z += 0x9E3779B97F4A7C15ull;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  };
-  return mix(mix(scenario_seed) ^ static_cast<std::uint64_t>(update_index));
+  return SplitMix64(SplitMix64(scenario_seed) ^ static_cast<std::uint64_t>(update_index));
 }
 
 HumanPredictor::HumanPredictor(MotionPredictor predictor, const PredictorOptions& options,

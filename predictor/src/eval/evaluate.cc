@@ -13,6 +13,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/evaluation.h"
 #include "foresight/predictor/kinematics.h"
+#include "foresight/predictor/random.h"
 #include "foresight/predictor/rotation.h"
 #include "foresight/predictor/skeleton.h"
 
@@ -26,18 +27,23 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
 void CheckPast(const Eigen::Ref<const Eigen::MatrixXd>& past, int min_frames) {
   FORESIGHT_THROW_UNLESS(past.rows() == kArchiveValuesPerFrame && past.cols() >= min_frames,
                          "past is " + std::to_string(past.rows()) + " x " +
                              std::to_string(past.cols()) +
                              ", expected 99 x >= " + std::to_string(min_frames));
+}
+
+// The GP forecasters' shared first step: the model's forecast from the last H frames of past,
+// for a protocol that needs num_output_frames future frames.
+Forecast ForecastWindow(const MotionPredictor& predictor,
+                        const Eigen::Ref<const Eigen::MatrixXd>& past, int num_output_frames) {
+  const int H = predictor.num_input_frames();
+  CheckPast(past, H);
+  FORESIGHT_THROW_UNLESS(num_output_frames == predictor.num_output_frames(),
+                         "the model forecasts " + std::to_string(predictor.num_output_frames()) +
+                             " frames, the protocol needs " + std::to_string(num_output_frames));
+  return predictor.CalcForecast(past.rightCols(H));
 }
 
 // Draws options.num_samples (or 1) futures in blocks of options.sample_batch; block b has its own
@@ -169,24 +175,14 @@ Representation GpForecaster::representation() const {
 std::vector<Eigen::MatrixXd> GpForecaster::SampleFutures(
     const Eigen::Ref<const Eigen::MatrixXd>& past, int num_output_frames, int num_samples,
     std::uint64_t seed) const {
-  const int H = predictor_->num_input_frames();
-  CheckPast(past, H);
-  FORESIGHT_THROW_UNLESS(num_output_frames == predictor_->num_output_frames(),
-                         "the model forecasts " + std::to_string(predictor_->num_output_frames()) +
-                             " frames, the protocol needs " + std::to_string(num_output_frames));
-  const Forecast forecast = predictor_->CalcForecast(past.rightCols(H));
+  const Forecast forecast = ForecastWindow(*predictor_, past, num_output_frames);
   return predictor_->SampleFeatures(forecast, SamplingOptions{num_samples, mode_, seed});
 }
 
 PositionSamples GpForecaster::SampleKeptPositions(const Eigen::Ref<const Eigen::MatrixXd>& past,
                                                   int num_output_frames, int num_samples,
                                                   std::uint64_t seed, int /*batch*/) const {
-  const int H = predictor_->num_input_frames();
-  CheckPast(past, H);
-  FORESIGHT_THROW_UNLESS(num_output_frames == predictor_->num_output_frames(),
-                         "the model forecasts " + std::to_string(predictor_->num_output_frames()) +
-                             " frames, the protocol needs " + std::to_string(num_output_frames));
-  const Forecast forecast = predictor_->CalcForecast(past.rightCols(H));
+  const Forecast forecast = ForecastWindow(*predictor_, past, num_output_frames);
   PositionSamples x(num_samples, num_output_frames, kNumKeptPositions);
   predictor_->SampleJointPositions(forecast, SamplingOptions{num_samples, mode_, seed},
                                    KeptJoints(), std::span<double>(x.data(), x.size()));
@@ -209,12 +205,7 @@ Representation GpMeanForecaster::representation() const {
 std::vector<Eigen::MatrixXd> GpMeanForecaster::SampleFutures(
     const Eigen::Ref<const Eigen::MatrixXd>& past, int num_output_frames, int num_samples,
     std::uint64_t /*seed*/) const {
-  const int H = predictor_->num_input_frames();
-  CheckPast(past, H);
-  FORESIGHT_THROW_UNLESS(num_output_frames == predictor_->num_output_frames(),
-                         "the model forecasts " + std::to_string(predictor_->num_output_frames()) +
-                             " frames, the protocol needs " + std::to_string(num_output_frames));
-  const Forecast forecast = predictor_->CalcForecast(past.rightCols(H));
+  const Forecast forecast = ForecastWindow(*predictor_, past, num_output_frames);
   const FeatureNormalization& norm = predictor_->model().norm;
   Eigen::MatrixXd features = norm.feature_mean.replicate(1, num_output_frames);
   for (int g = 0; g < norm.num_groups(); ++g) {

@@ -38,17 +38,26 @@ const ZigguratTables& Tables() {
   return tables;
 }
 
-std::uint64_t SplitMix64(std::uint64_t* state) {
-  std::uint64_t z = (*state += 0x9e3779b97f4a7c15ULL);
+constexpr std::uint64_t kGoldenGamma = 0x9e3779b97f4a7c15ULL;
+
+// One step of a splitmix64 sequence.
+std::uint64_t NextSplitMix64(std::uint64_t* state) {
+  const std::uint64_t z = SplitMix64(*state);
+  *state += kGoldenGamma;
+  return z;
+}
+
+}  // namespace
+
+std::uint64_t SplitMix64(std::uint64_t x) {
+  std::uint64_t z = x + kGoldenGamma;
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
   return z ^ (z >> 31);
 }
 
-}  // namespace
-
 Xoshiro256::Xoshiro256(std::uint64_t seed) {
-  for (auto& word : s_) word = SplitMix64(&seed);
+  for (auto& word : s_) word = NextSplitMix64(&seed);
 }
 
 double NormalRng::Tail(bool negative) {
@@ -63,9 +72,9 @@ double NormalRng::Tail(bool negative) {
 
 NormalRng::NormalRng(std::uint64_t seed) : bits_(seed) {
   // The lanes continue the seed's splitmix64 sequence past the four words of bits_.
-  std::uint64_t state = seed + 4 * 0x9e3779b97f4a7c15ULL;
+  std::uint64_t state = seed + 4 * kGoldenGamma;
   for (auto& word : lanes_) {
-    for (auto& lane : word) lane = SplitMix64(&state);
+    for (auto& lane : word) lane = NextSplitMix64(&state);
   }
 }
 

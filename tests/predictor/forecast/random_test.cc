@@ -25,7 +25,8 @@ TEST_P(NormalRngDistributionTest, MomentsAndCdfMatchTheStandardNormal) {
   } else {
     for (double& z : draws) z = rng.Next();
   }
-  const std::vector<double> points = {-4.0, -3.8, -3.6, -2.5, -1.0, -0.3, 0.0, 0.7, 1.5, 3.0, 3.6, 3.8, 4.0};
+  const std::vector<double> points = {-4.0, -3.8, -3.6, -2.5, -1.0, -0.3, 0.0,
+                                      0.7,  1.5,  3.0,  3.6,  3.8,  4.0};
   std::vector<long> below(points.size(), 0);
   double sum = 0, sum2 = 0, sum3 = 0, sum4 = 0;
   for (const double z : draws) {
@@ -77,6 +78,12 @@ TEST(NormalRngTest, FillFollowsTheSeedAndLeavesNoGaps) {
   // The vector lanes are not the scalar stream: the first draws of Fill and Next differ.
   NormalRng d(9);
   EXPECT_NE(x[0], d.Next());
+}
+
+TEST(SplitMix64Test, MatchesTheReferenceSequence) {
+  // The first outputs of splitmix64 seeded with 0 (Vigna's reference splitmix64.c).
+  EXPECT_EQ(SplitMix64(0), 0xe220a8397b1dcdafULL);
+  EXPECT_EQ(SplitMix64(0x9e3779b97f4a7c15ULL), 0x6e789e6aa1b965f4ULL);
 }
 
 TEST(Xoshiro256Test, OpenUnitIsStrictlyInside) {

@@ -12,6 +12,11 @@
 
 namespace foresight {
 
+/// SplitMix64 (Steele, Lea and Flood, 2014): the output of a splitmix64 sequence whose state
+/// was x, i.e. the 64-bit mix of x + 0x9e3779b97f4a7c15. Seeds the generators below and derives
+/// independent seeds from (seed, index) pairs elsewhere.
+std::uint64_t SplitMix64(std::uint64_t x);
+
 /// xoshiro256++: 64-bit outputs, period 2^256 - 1.
 class Xoshiro256 {
  public:
