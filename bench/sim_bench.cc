@@ -10,6 +10,7 @@
 
 #include "foresight/predictor/model_file.h"
 #include "foresight/predictor/motion_io.h"
+#include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
 #include "foresight/sim/render.h"
 #include "foresight/sim/replay.h"
@@ -70,10 +71,17 @@ void BM_PhysicsReplaySeparation(benchmark::State& state) {
 }
 BENCHMARK(BM_PhysicsReplaySeparation)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
-// The whole run loop (IK, trajectory, reactive controller, metrics, log) without video.
+// The whole run loop (IK, trajectory, the scenario's controller, metrics, log) without video,
+// on smoke.yaml under a controller mode (state.range(0): 0 reactive, 1 gp, 2 oracle); the "rtf"
+// counter is the real-time factor of a complete run (set-up, model loading and the outputs
+// included).
 void BM_RunScenarioNoVideo(benchmark::State& state) {
-  const Scenario scenario =
+  constexpr ControllerMode kModes[] = {ControllerMode::kReactive, ControllerMode::kGp,
+                                       ControllerMode::kOracle};
+  Scenario scenario =
       ReadScenario(std::filesystem::path(FORESIGHT_SCENARIOS_DIR) / "smoke.yaml", kDataRoot);
+  scenario.controller.mode = kModes[state.range(0)];
+  state.SetLabel(ControllerModeToString(scenario.controller.mode));
   RunOptions options;
   options.out_dir = std::filesystem::temp_directory_path() / "foresight_sim_bench";
   options.data_root = kDataRoot;
@@ -85,7 +93,31 @@ void BM_RunScenarioNoVideo(benchmark::State& state) {
   }
   state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_RunScenarioNoVideo)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RunScenarioNoVideo)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// A whole 12 s run of walking_approach.yaml under the GP controller (its own mode), without
+// video: the real-time factor of the default scenario.
+void BM_RunWalkingApproachGp(benchmark::State& state) {
+  Scenario scenario = ReadScenario(
+      std::filesystem::path(FORESIGHT_SCENARIOS_DIR) / "walking_approach.yaml", kDataRoot);
+  scenario.controller.mode = ControllerMode::kGp;
+  RunOptions options;
+  options.out_dir = std::filesystem::temp_directory_path() / "foresight_sim_bench_walking";
+  options.data_root = kDataRoot;
+  options.no_video = true;
+  double sim_time = 0;
+  for (auto _ : state) {
+    const RunSummary summary = RunScenario(scenario, options);
+    sim_time += summary.t_end;
+  }
+  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_RunWalkingApproachGp)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // One prediction update of a run (25 Hz): the default model's forecast, the occupancy from 200
 // samples, the constant-velocity root into W and the part regions (what summary.json's

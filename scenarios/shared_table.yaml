@@ -21,11 +21,11 @@ robot:
     - [0.35, 0.00, 1.05]
     - [0.45, -0.30, 0.85]
     - [0.35, 0.00, 1.05]
-  joint_speed_fraction: 0.5
+  joint_speed_fraction: 1.0
   profile: quintic
-  dwell_time: 0.3
+  dwell_time: 0.1
 controller:
-  mode: reactive
+  mode: gp
 recording:
   video: true
   camera: side

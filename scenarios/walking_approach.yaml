@@ -21,11 +21,11 @@ robot:
     - [0.45, 0.00, 1.05]
     - [0.50, -0.30, 0.85]
     - [0.45, 0.00, 1.05]
-  joint_speed_fraction: 0.5
+  joint_speed_fraction: 1.0
   profile: quintic
-  dwell_time: 0.2
+  dwell_time: 0.1
 controller:
-  mode: reactive
+  mode: gp
   human_speed_rule: iso13855
   scaling_law: linear
 recording:

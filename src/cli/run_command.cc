@@ -1,8 +1,11 @@
-// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR] [--model FILE |
-// --no-predictor]`: validates the scenario, runs it headless with a progress line, and writes
-// video.mp4, log.csv, summary.json and the resolved scenario.yaml into DIR (run.h). The scenario's
-// predictor (default: the GP of models/p1_6d.fsgp) is loaded before anything is written; --model
-// replaces its model file, --no-predictor sets predictor.forecaster to none. Ctrl-C stops the run
+// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR] [--controller MODE]
+// [--model FILE | --no-predictor]`: validates the scenario, runs it headless with a progress
+// line, and writes video.mp4, log.csv, summary.json and the resolved scenario.yaml into DIR
+// (run.h). --controller replaces controller.mode (none | reactive | constant_velocity | gp |
+// oracle). The scenario's predictor (default: the GP of models/p1_6d.fsgp) is loaded before
+// anything is written; --model replaces its model file, --no-predictor sets
+// predictor.forecaster to none (which only modes none and reactive consult: the predictive
+// modes bring their forecaster, run_forecast.h). Ctrl-C stops the run
 // cleanly: the outputs are still written, with "complete": false, and the exit code is 130. A video
 // failure exits with code 1 after the logs are written.
 #include <atomic>
@@ -13,9 +16,12 @@
 #include <string>
 
 #include "commands.h"
+#include "foresight/predictor/error.h"
 #include "foresight/predictor/motion_io.h"
+#include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
 #include "foresight/sim/run.h"
+#include "foresight/sim/run_forecast.h"
 #include "foresight/sim/scenario.h"
 
 namespace foresight::cli {
@@ -30,6 +36,7 @@ struct RunCommandOptions {
   bool quiet = false;         ///< no progress line
   std::string model;          ///< overrides predictor.model (and selects the gp forecaster)
   bool no_predictor = false;  ///< predictor.forecaster = none
+  std::string controller;     ///< overrides controller.mode (empty: the scenario's)
 };
 
 std::atomic<bool> g_stop_requested{false};
@@ -44,13 +51,23 @@ void RunRunCommand(const RunCommandOptions& options) {
     scenario.predictor.model = options.model;
   }
   if (options.no_predictor) scenario.predictor.forecaster = sim::ForecasterKind::kNone;
-  if (scenario.predictor.forecaster == sim::ForecasterKind::kGp) {
+  if (!options.controller.empty()) {
+    // CLI11 has checked the name.
+    sim::StringToControllerMode(options.controller, &scenario.controller.mode);
+  }
+  if (scenario.controller.mode == sim::ControllerMode::kGp &&
+      scenario.predictor.forecaster != sim::ForecasterKind::kGp) {
+    throw InputError("controller mode gp acts on the GP forecast; drop --no-predictor");
+  }
+  const sim::ForecastSource source = sim::SelectForecastSource(scenario);
+  std::fprintf(stderr, "controller: %s\n", sim::ControllerModeToString(scenario.controller.mode));
+  if (source == sim::ForecastSource::kGp) {
     // Resolved here only to say where it comes from; RunScenario loads it (and names the
     // scenario file if it is missing).
     std::fprintf(stderr, "predictor: gp, model %s\n",
                  sim::ResolveModelPath(scenario.predictor.model, scenario.source).string().c_str());
   } else {
-    std::fprintf(stderr, "predictor: none\n");
+    std::fprintf(stderr, "predictor: %s\n", sim::ForecastSourceToString(source));
   }
   sim::RunOptions run;
   run.out_dir = options.out;
@@ -71,15 +88,20 @@ void RunRunCommand(const RunCommandOptions& options) {
   std::printf("run %s: %s, %.2f s simulated in %.2f s (%.1fx real time)\n", scenario.name.c_str(),
               summary.complete ? "complete" : "INCOMPLETE", summary.t_end, summary.run_wall_time,
               summary.rtf);
+  const sim::SafetySummary& safety = summary.safety;
   std::printf(
-      "  d_min = %.3f m at t = %.2f s, violations %d (%.2f s), protective stops %d, "
-      "contacts %d, task cycles %d, MuJoCo warnings %d\n",
-      summary.d_min, summary.t_dmin, summary.n_violation, summary.t_violation, summary.n_pstop,
-      summary.n_contact, summary.task_cycles, summary.mujoco_warnings);
-  if (summary.prediction.forecaster == sim::ForecasterKind::kGp) {
+      "  d_min = %.3f m at t = %.2f s, violations %d (%.2f s: %.2f s moving, %.2f s stopped), "
+      "unsafe %.2f s, protective stops %d, contacts %d, MuJoCo warnings %d\n",
+      safety.d_min, safety.t_dmin, safety.n_violation, safety.t_violation,
+      safety.t_violation_moving, safety.t_intrusion_stopped, safety.t_unsafe, safety.n_pstop,
+      safety.n_contact, summary.mujoco_warnings);
+  std::printf("  task cycles %d of %d nominal, slowdown %.2f, alpha mean %.2f\n",
+              summary.task_cycles, summary.cycles_nominal, summary.slowdown, safety.alpha_mean);
+  if (summary.forecaster != sim::ForecastSource::kNone) {
     const auto& p = summary.prediction;
-    std::printf("  predictor: %d updates, latency %.1f ms mean, %.1f ms max", p.num_updates,
-                p.latency_ms_mean, p.latency_ms_max);
+    std::printf("  forecaster %s: %d updates, latency %.1f ms mean, %.1f ms max",
+                sim::ForecastSourceToString(summary.forecaster), p.num_updates, p.latency_ms_mean,
+                p.latency_ms_max);
     for (const auto& h : p.horizons) {
       if (h.num_updates > 0) {
         std::printf("; %.1f s: coverage %.2f, mpjpe %.3f m", h.horizon, h.coverage, h.mpjpe);
@@ -115,8 +137,14 @@ void SetupRunCommand(CLI::App& app) {
                                 "Predictor model file (overrides predictor.model; default: the "
                                 "scenario's, else models/p1_6d.fsgp)");
   cmd->add_flag("--no-predictor", options->no_predictor,
-                "Run without a predictor (predictor.forecaster: none)")
+                "Run without the GP predictor (predictor.forecaster: none; modes none and "
+                "reactive only, the predictive modes bring their forecaster)")
       ->excludes(model);
+  cmd->add_option("--controller", options->controller,
+                  "Controller mode, overrides controller.mode: none (alpha = 1), reactive (ISO "
+                  "SSM on the current pose), constant_velocity | gp | oracle (act on a "
+                  "constant-velocity, GP or true-future forecast)")
+      ->check(CLI::IsMember({"none", "reactive", "constant_velocity", "gp", "oracle"}));
   cmd->callback([options]() { RunRunCommand(*options); });
 }
 

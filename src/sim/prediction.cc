@@ -88,7 +88,19 @@ bool PredictedRegionOptions::IsValid(std::string* error) const {
   if (!(human_uncertainty >= 0.0) || !std::isfinite(human_uncertainty)) {
     return fail("human_uncertainty must be finite and >= 0");
   }
+  for (size_t k = 0; k < calibration.size(); ++k) {
+    if (!(calibration[k] >= 1.0) || !std::isfinite(calibration[k])) {
+      return fail("calibration[" + std::to_string(k) + "] = " + std::to_string(calibration[k]) +
+                  "; must be finite and >= 1");
+    }
+  }
   return body.IsValid(error);
+}
+
+double PredictedRegionOptions::CalibrationAt(int k) const {
+  if (calibration.empty()) return 1.0;
+  if (calibration.size() == 1) return calibration[0];
+  return k >= 1 && k <= static_cast<int>(calibration.size()) ? calibration[k - 1] : 1.0;
 }
 
 std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupancy_W,
@@ -116,10 +128,9 @@ std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupanc
       const HumanPartSpec& spec = table[i];
       const double r_part = HumanPartRadius(spec.part, options.body);
       const int a = spec.joint_from, b = spec.joint_to;
-      const double rho_a =
-          options.kappa * sigma.col(a).maxCoeff() + r_part + options.human_uncertainty;
-      const double rho_b =
-          options.kappa * sigma.col(b).maxCoeff() + r_part + options.human_uncertainty;
+      const double kappa = options.kappa * options.CalibrationAt(k);
+      const double rho_a = kappa * sigma.col(a).maxCoeff() + r_part + options.human_uncertainty;
+      const double rho_b = kappa * sigma.col(b).maxCoeff() + r_part + options.human_uncertainty;
       const double displacement =
           std::max((to.col(a) - from.col(a)).norm(), (to.col(b) - from.col(b)).norm());
       regions[k - 1][i] =

@@ -184,17 +184,40 @@ const std::vector<std::string> kRecordingKeys = {"video", "camera",  "width",  "
                                                  "fps",   "overlay", "regions"};
 const std::vector<std::string> kPredictorKeys = {
     "forecaster",    "model", "samples",     "sampling",
-    "update_period", "kappa", "root_motion", "root_acceleration_sd"};
+    "update_period", "kappa", "root_motion", "root_acceleration_sd",
+    "calibration"};
 // The controller section: the mode plus every SsmOptions field.
 const std::vector<std::string> kSsmDoubleKeys = {
     "human_speed",         "reaction_time",     "braking_deceleration", "max_stop_time",
     "intrusion_distance",  "human_uncertainty", "robot_uncertainty",    "contact_speed_max",
     "alpha_increase_rate", "resume_delay",      "resume_margin",        "resume_alpha"};
 
+// ... and every PredictiveOptions field.
+const std::vector<std::string> kPredictiveDoubleKeys = {
+    "check_horizon",        "max_prediction_age", "reroute_alpha",
+    "reroute_delay",        "reroute_min_alpha",  "reroute_min_gain",
+    "reroute_min_interval", "reroute_lift",       "reroute_shift"};
+
 std::vector<std::string> ControllerKeys() {
-  std::vector<std::string> keys = {"mode", "human_speed_rule", "scaling_law"};
+  std::vector<std::string> keys = {"mode",      "human_speed_rule", "scaling_law",
+                                   "iso_floor", "reroute",          "reroute_max_candidates"};
   keys.insert(keys.end(), kSsmDoubleKeys.begin(), kSsmDoubleKeys.end());
+  keys.insert(keys.end(), kPredictiveDoubleKeys.begin(), kPredictiveDoubleKeys.end());
   return keys;
+}
+
+double* PredictiveField(PredictiveOptions* o, const std::string& key) {
+  if (key == "check_horizon") return &o->check_horizon;
+  if (key == "max_prediction_age") return &o->max_prediction_age;
+  if (key == "reroute_alpha") return &o->reroute_alpha;
+  if (key == "reroute_delay") return &o->reroute_delay;
+  if (key == "reroute_min_alpha") return &o->reroute_min_alpha;
+  if (key == "reroute_min_gain") return &o->reroute_min_gain;
+  if (key == "reroute_min_interval") return &o->reroute_min_interval;
+  if (key == "reroute_lift") return &o->reroute_lift;
+  if (key == "reroute_shift") return &o->reroute_shift;
+  FORESIGHT_DEMAND(false);
+  return nullptr;
 }
 
 double* SsmField(SsmOptions* o, const std::string& key) {
@@ -343,8 +366,9 @@ void ReadController(const Reader& r, const YAML::Node& node, ControllerOptions* 
   const std::string path = "controller";
   r.ExpectMap(node, path, ControllerKeys());
   if (Reader::Has(node, "mode")) {
-    controller->mode = r.Choice<ControllerMode>(node["mode"], "controller.mode",
-                                                {"none", "reactive"}, StringToControllerMode);
+    controller->mode = r.Choice<ControllerMode>(
+        node["mode"], "controller.mode", {"none", "reactive", "constant_velocity", "gp", "oracle"},
+        StringToControllerMode);
   }
   SsmOptions& ssm = controller->ssm;
   if (Reader::Has(node, "human_speed_rule")) {
@@ -359,8 +383,22 @@ void ReadController(const Reader& r, const YAML::Node& node, ControllerOptions* 
   for (const std::string& key : kSsmDoubleKeys) {
     if (Reader::Has(node, key)) *SsmField(&ssm, key) = r.Double(node[key], path + "." + key);
   }
+  PredictiveOptions& predictive = controller->predictive;
+  for (const std::string& key : kPredictiveDoubleKeys) {
+    if (Reader::Has(node, key)) {
+      *PredictiveField(&predictive, key) = r.Double(node[key], path + "." + key);
+    }
+  }
+  if (Reader::Has(node, "iso_floor")) {
+    predictive.iso_floor = r.Bool(node["iso_floor"], path + ".iso_floor");
+  }
+  if (Reader::Has(node, "reroute")) predictive.reroute = r.Bool(node["reroute"], path + ".reroute");
+  if (Reader::Has(node, "reroute_max_candidates")) {
+    predictive.reroute_max_candidates = static_cast<int>(
+        r.Integer(node["reroute_max_candidates"], path + ".reroute_max_candidates"));
+  }
   std::string error;
-  if (!ssm.IsValid(&error)) {
+  if (!ssm.IsValid(&error) || !predictive.IsValid(&error)) {
     // "SsmOptions::<key> = <value>; must be <range>": point at that key's value.
     const size_t begin = error.find("::") + 2;
     const size_t end = error.find(' ', begin);
@@ -455,6 +493,21 @@ void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* pr
   }
   if (Reader::Has(node, "root_motion")) {
     predictor->root_motion = r.Bool(node["root_motion"], "predictor.root_motion");
+  }
+  if (Reader::Has(node, "calibration")) {
+    const YAML::Node n = node["calibration"];
+    if (!n.IsSequence()) r.Fail(n.Mark(), "'predictor.calibration' must be a list of numbers >= 1");
+    for (size_t k = 0; k < n.size(); ++k) {
+      const std::string name = "predictor.calibration[" + std::to_string(k) + "]";
+      const double c = r.Double(n[k], name);
+      r.Range(c >= 1.0 && c <= 10.0, n[k], name, "in [1, 10]");
+      predictor->calibration.push_back(c);
+    }
+    const size_t count = predictor->calibration.size();
+    if (count > 1 && count != 50) {
+      r.Fail(n.Mark(), "'predictor.calibration' has " + std::to_string(count) +
+                           " values; give none, one, or one per predicted step (50)");
+    }
   }
   if (Reader::Has(node, "root_acceleration_sd")) {
     const YAML::Node n = node["root_acceleration_sd"];
@@ -559,6 +612,11 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
     s.predictor.update_period =
         std::max(1.0, std::round(s.predictor.update_period / s.control_period)) * s.control_period;
   }
+  if (s.controller.mode == ControllerMode::kGp && s.predictor.forecaster != ForecasterKind::kGp) {
+    const YAML::Node mode = root["controller"]["mode"];
+    r.Fail(mode ? mode.Mark() : root.Mark(),
+           "'controller.mode' = gp needs 'predictor.forecaster' = gp (it acts on the GP forecast)");
+  }
   return s;
 }
 
@@ -625,6 +683,13 @@ std::string WriteScenarioYaml(const Scenario& s) {
   for (const std::string& key : kSsmDoubleKeys) {
     out << YAML::Key << key << YAML::Value << Num(*SsmField(&ssm, key));
   }
+  PredictiveOptions predictive = s.controller.predictive;
+  out << YAML::Key << "iso_floor" << YAML::Value << predictive.iso_floor;
+  out << YAML::Key << "reroute" << YAML::Value << predictive.reroute;
+  out << YAML::Key << "reroute_max_candidates" << YAML::Value << predictive.reroute_max_candidates;
+  for (const std::string& key : kPredictiveDoubleKeys) {
+    out << YAML::Key << key << YAML::Value << Num(*PredictiveField(&predictive, key));
+  }
   out << YAML::EndMap;
 
   out << YAML::Key << "recording" << YAML::Value << YAML::BeginMap;
@@ -647,6 +712,9 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "root_motion" << YAML::Value << s.predictor.root_motion;
   out << YAML::Key << "root_acceleration_sd" << YAML::Value
       << Num(s.predictor.root_acceleration_sd);
+  out << YAML::Key << "calibration" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (double c : s.predictor.calibration) out << Num(c);
+  out << YAML::EndSeq;
   out << YAML::EndMap;
 
   out << YAML::EndMap;

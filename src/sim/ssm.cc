@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "enum_names.h"
 #include "foresight/predictor/error.h"
 
 namespace foresight::sim {
@@ -18,31 +19,11 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr double kSeparationSlack = 1e-12;
 constexpr int kBisectionIterations = 60;
 
-template <typename Enum, size_t N>
-bool FromName(std::string_view name, const std::array<const char*, N>& names, Enum* value) {
-  for (size_t i = 0; i < N; ++i) {
-    if (name == names[i]) {
-      *value = static_cast<Enum>(i);
-      return true;
-    }
-  }
-  return false;
-}
-
-template <typename Enum, size_t N>
-const char* ToName(Enum value, const std::array<const char*, N>& names) {
-  const auto i = static_cast<size_t>(value);
-  FORESIGHT_THROW_UNLESS(i < N, "enum value " + std::to_string(i) + " out of range");
-  return names[i];
-}
+using internal::FromName;
+using internal::ToName;
 
 constexpr std::array<const char*, 2> kHumanSpeedRuleNames = {"fixed", "iso13855"};
 constexpr std::array<const char*, 2> kScalingLawNames = {"linear", "exact"};
-constexpr std::array<const char*, 2> kControllerModeNames = {"none", "reactive"};
-constexpr std::array<const char*, 5> kControllerStateNames = {"NOMINAL", "SCALED", "REROUTING",
-                                                              "PROTECTIVE_STOP", "HOLD"};
-constexpr std::array<const char*, 4> kStopCauseNames = {
-    "CURRENT_VIOLATION", "PREDICTED_NO_ALTERNATIVE", "PREDICTION_STALE", "CONTACT"};
 
 // The constant term v_h T_r + C + Z_d + Z_r of S_p.
 double ConstantTerm(double v_h, const SsmOptions& o) {
@@ -70,19 +51,6 @@ const char* ScalingLawToString(ScalingLaw law) { return ToName(law, kScalingLawN
 bool StringToScalingLaw(std::string_view name, ScalingLaw* law) {
   return FromName(name, kScalingLawNames, law);
 }
-const char* ControllerModeToString(ControllerMode mode) {
-  return ToName(mode, kControllerModeNames);
-}
-bool StringToControllerMode(std::string_view name, ControllerMode* mode) {
-  return FromName(name, kControllerModeNames, mode);
-}
-const char* ControllerStateToString(ControllerState state) {
-  return ToName(state, kControllerStateNames);
-}
-bool StringToControllerState(std::string_view name, ControllerState* state) {
-  return FromName(name, kControllerStateNames, state);
-}
-const char* StopCauseToString(StopCause cause) { return ToName(cause, kStopCauseNames); }
 
 bool SsmOptions::IsValid(std::string* error) const {
   auto finite_nonneg = [](double x) { return std::isfinite(x) && x >= 0.0; };
@@ -257,147 +225,6 @@ SsmAssessment AssessSsm(std::span<const Capsule> robot, std::span<const CapsuleV
   }
   if (a.robot_index < 0) a.max_violation_depth = -kInfinity;
   return a;
-}
-
-bool ControllerOptions::IsValid(std::string* error) const {
-  const auto m = static_cast<size_t>(mode);
-  if (m >= kControllerModeNames.size()) {
-    if (error != nullptr) *error = "ControllerOptions::mode = " + std::to_string(m) + "; unknown";
-    return false;
-  }
-  return ssm.IsValid(error) && body.IsValid(error);
-}
-
-namespace {
-
-void CheckInput(const ControllerInput& input) {
-  FORESIGHT_THROW_UNLESS(input.dt > 0.0, "dt = " + std::to_string(input.dt) + "; must be > 0");
-  const size_t n = input.robot.capsules.size();
-  FORESIGHT_THROW_UNLESS(input.robot.capsule_names.empty() || input.robot.capsule_names.size() == n,
-                         std::to_string(input.robot.capsule_names.size()) + " names for " +
-                             std::to_string(n) + " capsules");
-  FORESIGHT_THROW_UNLESS(input.robot.max_alpha_decrease_rate >= 0.0);
-}
-
-// The controllers command alpha for the coming control period and see its effect one step
-// later, so they scale for the separation that may be left by then (AssessSsm's lookahead).
-SsmAssessment Assess(const ControllerInput& input, const SsmOptions& options) {
-  return AssessSsm(input.robot.capsules, input.robot.velocity, input.robot.nominal_velocity,
-                   input.human.current, options, input.dt);
-}
-
-// Mode `none`: the robot runs its plan at full speed; the ISO check still feeds the metrics.
-class NoneController final : public SafetyController {
- public:
-  explicit NoneController(const ControllerOptions& options) : options_(options) {}
-
-  ControllerOutput Update(const ControllerInput& input) override {
-    CheckInput(input);
-    ControllerOutput out;
-    out.ssm = Assess(input, options_.ssm);
-    out.alpha_now = out.ssm.alpha_now;
-    return out;
-  }
-  ControllerState state() const override { return ControllerState::kNominal; }
-  ControllerMode mode() const override { return ControllerMode::kNone; }
-  const std::vector<StopEvent>& stop_events() const override { return events_; }
-
- private:
-  ControllerOptions options_;
-  std::vector<StopEvent> events_;  // always empty
-};
-
-// Mode `reactive`: alpha = alpha_now (4.1), rate-limited (4.3); a protective stop (6) when the
-// current pairwise check fails, alpha_now reaches 0 or the human is touched; released after
-// the resume condition has held for resume_delay at standstill.
-class ReactiveController final : public SafetyController {
- public:
-  explicit ReactiveController(const ControllerOptions& options) : options_(options) {}
-
-  ControllerOutput Update(const ControllerInput& input) override {
-    CheckInput(input);
-    const SsmOptions& o = options_.ssm;
-    ControllerOutput out;
-    out.ssm = Assess(input, o);
-    out.alpha_now = out.ssm.alpha_now;
-    out.alpha_pred = 1.0;
-    const double t = input.t;
-    const double dt = input.dt;
-    const double decrease_rate = input.robot.max_alpha_decrease_rate;
-
-    if (!IsStopped(state_)) {
-      const bool contact = input.robot.human_contact;
-      const bool violation = out.ssm.violation || out.alpha_now <= 0.0;
-      if (contact || violation) {
-        StopEvent event;
-        event.t_trigger = t;
-        event.cause = contact ? StopCause::kContact : StopCause::kCurrentViolation;
-        event.separation = out.ssm.min_separation;
-        event.protective_separation = out.ssm.protective_separation;
-        event.robot_speed = out.ssm.max_robot_speed;
-        events_.push_back(event);
-        state_ = ControllerState::kProtectiveStop;
-        clear_time_ = 0.0;
-        out.stop_triggered = true;
-      }
-    }
-
-    if (IsStopped(state_)) {
-      StopEvent& event = events_.back();
-      out.alpha_target = 0.0;
-      if (state_ == ControllerState::kProtectiveStop) {
-        event.braking_distance += out.ssm.max_robot_speed * dt;
-        alpha_ = RateLimitSpeedScale(alpha_, 0.0, dt, o.alpha_increase_rate, decrease_rate);
-        if (alpha_ <= 0.0) {
-          state_ = ControllerState::kHold;
-          event.t_standstill = t;
-          event.stop_model_exceeded = t - event.t_trigger > o.max_stop_time;
-        }
-      }
-      const bool clear = !input.robot.human_contact && out.ssm.resume_clearance >= o.resume_margin;
-      clear_time_ = clear ? clear_time_ + dt : 0.0;
-      if (state_ == ControllerState::kHold && clear_time_ >= o.resume_delay - 1e-12) {
-        event.t_resume = t;
-        out.resumed = true;
-        state_ = ControllerState::kScaled;
-      }
-    }
-
-    if (!IsStopped(state_)) {
-      out.alpha_target = out.alpha_now;
-      alpha_ =
-          RateLimitSpeedScale(alpha_, out.alpha_target, dt, o.alpha_increase_rate, decrease_rate);
-      state_ = alpha_ >= 1.0 ? ControllerState::kNominal : ControllerState::kScaled;
-    }
-    out.alpha = alpha_;
-    out.state = state_;
-    return out;
-  }
-  ControllerState state() const override { return state_; }
-  ControllerMode mode() const override { return ControllerMode::kReactive; }
-  const std::vector<StopEvent>& stop_events() const override { return events_; }
-
- private:
-  ControllerOptions options_;
-  ControllerState state_ = ControllerState::kNominal;
-  double alpha_ = 1.0;       // last commanded alpha
-  double clear_time_ = 0.0;  // how long the resume condition has held [s]
-  std::vector<StopEvent> events_;
-};
-
-}  // namespace
-
-std::unique_ptr<SafetyController> MakeSafetyController(const ControllerOptions& options) {
-  std::string error;
-  FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
-  switch (options.mode) {
-    case ControllerMode::kNone:
-      return std::make_unique<NoneController>(options);
-    case ControllerMode::kReactive:
-      return std::make_unique<ReactiveController>(options);
-  }
-  FORESIGHT_DEMAND(false);
-  return nullptr;
 }
 
 }  // namespace foresight::sim

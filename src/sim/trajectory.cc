@@ -346,8 +346,8 @@ Eigen::VectorXd Trajectory::CalcPathAcceleration(double s) const {
   return ddq;
 }
 
-double Trajectory::CalcMaxSpeedScaleDecreaseRate() const {
-  const Eigen::VectorXd dq = CalcPathVelocity(s_);
+double Trajectory::CalcMaxSpeedScaleDecreaseRate(double s) const {
+  const Eigen::VectorXd dq = CalcPathVelocity(s);
   double rate = kInfinity;
   for (int j = 0; j < dq.size(); ++j) {
     const double v = std::abs(dq(j));

@@ -113,12 +113,13 @@ add_test(NAME cli_run_smoke
 set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)
 # The default GP predictor: its summary block and log columns, and where the model came from.
 add_test(NAME cli_run_smoke_predictor
-  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min$'"
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback$'"
           ${_scratch}/run_smoke_predictor ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_smoke_predictor PROPERTIES LABELS cli TIMEOUT 300)
-# --no-predictor: the summary says so and has no numbers.
+# --no-predictor (with the reactive controller; the GP mode needs the GP): the summary says so
+# and has no numbers.
 add_test(NAME cli_run_no_predictor
-  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video --no-predictor && grep -q '\"forecaster\": \"none\"' \"$0/summary.json\" && ! grep -q 'num_updates' \"$0/summary.json\""
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video --controller reactive --no-predictor && grep -q '\"forecaster\": \"none\"' \"$0/summary.json\" && ! grep -q 'num_updates' \"$0/summary.json\""
           ${_scratch}/run_no_predictor ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_no_predictor PROPERTIES LABELS cli TIMEOUT 300)
 # A missing model is an input error naming the scenario and the path, before any output.
@@ -130,7 +131,19 @@ add_test(NAME cli_run_missing_model_writes_nothing
   COMMAND sh -c "rm -rf \"$0\"; \"$1\" run \"$2\" --out \"$0\" --model /nonexistent/model.fsgp; test $? = 2 && ! test -e \"$0\""
           ${_scratch}/run_missing_model_nothing ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_missing_model_writes_nothing PROPERTIES LABELS cli)
-foresight_cli_test(cli_run_help RC 0 CMD run --help EXPECT "--model" "--no-predictor")
+foresight_cli_test(cli_run_help RC 0 CMD run --help
+  EXPECT "--model" "--no-predictor" "--controller" "constant_velocity")
+# --controller gp: the GP-driven predictive controller on the smoke scenario; the summary holds
+# every safety.md 7 block (hindsight, split violation time, stops and reroutes, task numbers).
+add_test(NAME cli_run_smoke_controller_gp
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video --controller gp 2>\"$0.err\" && grep -q 'controller: gp' \"$0.err\" && s=\"$0/summary.json\" && grep -q '\"complete\": true' $s && grep -q '\"controller_mode\": \"gp\"' $s && grep -q '\"forecaster\": \"gp\"' $s && for k in d_min t_violation t_violation_moving t_intrusion_stopped t_unsafe n_unsafe hindsight_margin_min n_pstop_by_cause pstop_time_by_cause n_reroute_attempted n_reroute_accepted stops reroute_attempts contact_energy_ratio_max n_collision_static n_collision_self cycles_nominal t_task_nominal t_task success slowdown task_cycles rtf prediction; do grep -q \"\\\"$k\\\":\" $s || { echo \"missing $k\"; exit 1; }; done"
+          ${_scratch}/run_smoke_controller_gp ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_smoke_controller_gp PROPERTIES LABELS cli TIMEOUT 300)
+# The GP mode needs the GP forecaster.
+foresight_cli_test(cli_run_controller_gp_without_predictor RC 2
+  CMD run ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --out ${_scratch}/run_gp_no_predictor
+      --controller gp --no-predictor
+  EXPECT "error: controller mode gp acts on the GP forecast")
 
 # validate: every shipped scenario passes; a bad key and a missing model are named with their file.
 foreach(_scenario smoke walking_approach shared_table reach_across)

@@ -1,8 +1,12 @@
-// Tests src/sim/run.cc: a short run writes every output (log rows per control step, a complete
-// summary, the resolved scenario, an MP4 with the expected frame count), an interrupted run
-// still writes its summary with "complete": false, and bad input fails before any output. With
-// the GP predictor (the default model, few samples to stay fast): the pred_* log columns, the
-// summary's "prediction" block, and a missing or corrupt model failing before any output.
+// Tests src/sim/run.cc and run_loop.cc: a short run writes every output (log rows per control
+// step, a complete summary, the resolved scenario, an MP4 with the expected frame count), an
+// interrupted run still writes its summary with "complete": false, and bad input fails before
+// any output. With the GP predictor (the default model, few samples to stay fast): the pred_*
+// log columns, the summary's "prediction" block, and a missing or corrupt model failing before
+// any output. Every controller mode writes a complete summary; injected forecaster failures and
+// a NaN controller input stop the robot (PREDICTION_STALE, CONTROLLER_FAULT) and the run goes
+// on; the violation time splits into moving and stopped; the nominal task; the pieces of the
+// loop run alone on a RunState.
 #include "foresight/sim/run.h"
 
 #include <gmock/gmock.h>
@@ -18,7 +22,11 @@
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/sim/baseline_forecasters.h"
+#include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
+#include "foresight/sim/run_forecast.h"
+#include "foresight/sim/run_loop.h"
 #include "foresight/sim/scenario.h"
 #include "mujoco_fixture.h"
 
@@ -55,6 +63,9 @@ recording:
 predictor:
   samples: 16
 )";
+
+// log.csv's columns (run.h).
+constexpr size_t kLogColumns = 17;
 
 // Splits a CSV line into its fields (empty fields kept).
 std::vector<std::string> Fields(const std::string& line) {
@@ -123,11 +134,11 @@ TEST_F(RunTest, ShortRunWritesAllOutputs) {
   while (std::getline(rows, line)) {
     d_min_logged = std::min(d_min_logged, std::stod(line.substr(line.find(',') + 1)));
   }
-  EXPECT_NEAR(summary.d_min, d_min_logged, 1e-5);
+  EXPECT_NEAR(summary.safety.d_min, d_min_logged, 1e-5);
   const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
   EXPECT_EQ(json["complete"], true);
   EXPECT_EQ(json["n_contact"], 0);
-  EXPECT_NEAR(json["d_min"].get<double>(), summary.d_min, 1e-12);
+  EXPECT_NEAR(json["d_min"].get<double>(), summary.safety.d_min, 1e-12);
   EXPECT_TRUE(json.contains("rtf"));
   EXPECT_TRUE(json.contains("task_cycles"));
   EXPECT_EQ(json["d_min_by_part"].size(), 14u);
@@ -191,8 +202,8 @@ TEST_F(RunTest, ReactiveControllerKeepsTheRobotOutOfAnApproachingPerson) {
   options.no_video = true;
   const RunSummary summary = RunScenario(scenario, options);
   EXPECT_TRUE(summary.complete);
-  EXPECT_LT(summary.alpha_mean, 1.0);
-  EXPECT_EQ(summary.n_contact, 0);
+  EXPECT_LT(summary.safety.alpha_mean, 1.0);
+  EXPECT_EQ(summary.safety.n_contact, 0);
 }
 
 TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
@@ -206,14 +217,16 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
   std::string line;
   std::getline(rows, line);
   const std::vector<std::string> header = Fields(line);
-  ASSERT_EQ(header.size(), 13u);
+  ASSERT_EQ(header.size(), kLogColumns);
   EXPECT_EQ(header[11], "pred_age");
   EXPECT_EQ(header[12], "pred_d_min");
+  EXPECT_EQ(header[13], "alpha_guard");
+  EXPECT_EQ(header[16], "fallback");
   int n = 0;
   while (std::getline(rows, line)) {
     SCOPED_TRACE(line);
     const std::vector<std::string> f = Fields(line);
-    ASSERT_EQ(f.size(), 13u);
+    ASSERT_EQ(f.size(), kLogColumns);
     const double t = std::stod(f[0]), d = std::stod(f[1]);
     // Updates every 0.04 s from the keyframe at t: the prediction in use is 0..0.03 s old.
     const double age = std::stod(f[11]);
@@ -280,7 +293,7 @@ TEST_F(RunTest, WithoutForecasterThereAreNoPredictionNumbers) {
   std::getline(rows, line);
   while (std::getline(rows, line)) {
     const std::vector<std::string> f = Fields(line);
-    ASSERT_EQ(f.size(), 13u) << line;
+    ASSERT_EQ(f.size(), kLogColumns) << line;
     EXPECT_EQ(f[11], "");
     EXPECT_EQ(f[12], "");
   }
@@ -303,6 +316,287 @@ TEST_F(RunTest, MissingOrCorruptModelFailsBeforeAnyOutput) {
               ::testing::ThrowsMessage<InputError>(::testing::AllOf(
                   HasSubstr("short.yaml: predictor.model: "), HasSubstr(junk.string()))));
   EXPECT_FALSE(std::filesystem::exists(options.out_dir));
+}
+
+// The keys summary.json has in every mode (safety.md 7 and the task numbers of run.h).
+constexpr const char* kSummaryKeys[] = {"complete",
+                                        "t_end",
+                                        "controller_mode",
+                                        "forecaster",
+                                        "d_min",
+                                        "t_dmin",
+                                        "d_min_by_part",
+                                        "d_p05",
+                                        "t_violation",
+                                        "t_violation_moving",
+                                        "t_intrusion_stopped",
+                                        "n_violation",
+                                        "max_violation_depth",
+                                        "violation_integral",
+                                        "t_unsafe",
+                                        "n_unsafe",
+                                        "hindsight_margin_min",
+                                        "n_contact",
+                                        "n_contact_critical",
+                                        "contact_energy_ratio_max",
+                                        "contact_energy_ratio_by_part",
+                                        "n_collision_static",
+                                        "n_collision_self",
+                                        "alpha_mean",
+                                        "time_scaled_fraction",
+                                        "n_interventions",
+                                        "n_pstop",
+                                        "pstop_time_total",
+                                        "pstop_time_mean",
+                                        "pstop_time_max",
+                                        "n_pstop_by_cause",
+                                        "pstop_time_by_cause",
+                                        "n_reroute_attempted",
+                                        "n_reroute_accepted",
+                                        "stops",
+                                        "reroute_attempts",
+                                        "task_cycles",
+                                        "cycle_times",
+                                        "cycles_nominal",
+                                        "t_task_nominal",
+                                        "t_task",
+                                        "success",
+                                        "path_time",
+                                        "slowdown",
+                                        "run_wall_time",
+                                        "rtf",
+                                        "mujoco_warnings",
+                                        "mujoco_version",
+                                        "video",
+                                        "prediction"};
+
+// The stops of a summary.json with this cause.
+std::vector<nlohmann::json> StopsWithCause(const nlohmann::json& summary, const char* cause) {
+  std::vector<nlohmann::json> out;
+  for (const nlohmann::json& stop : summary["stops"]) {
+    if (stop["cause"] == cause) out.push_back(stop);
+  }
+  return out;
+}
+
+TEST_F(RunTest, EveryModeWritesACompleteSummary) {
+  for (const char* mode : {"none", "reactive", "constant_velocity", "gp", "oracle"}) {
+    SCOPED_TRACE(mode);
+    // Closer to the table than the short scenario's person, so that the controllers act.
+    Scenario scenario = ShortScenario("mode: none", std::string("mode: ") + mode);
+    scenario.data.duration = 1.0;
+    scenario.person.position = Eigen::Vector3d(0.9, 0.0, 0.0);
+    RunOptions options = Options();
+    options.no_video = true;
+    const RunSummary summary = RunScenario(scenario, options);
+    EXPECT_TRUE(summary.complete) << summary.error;
+    EXPECT_EQ(summary.mujoco_warnings, 0);
+    const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+    for (const char* key : kSummaryKeys) EXPECT_TRUE(json.contains(key)) << key;
+    EXPECT_EQ(json["complete"], true);
+    EXPECT_EQ(json["controller_mode"], mode);
+    // none and reactive log the scenario's GP forecast; the predictive modes their own.
+    const bool own = std::string(mode) != "none" && std::string(mode) != "reactive";
+    EXPECT_EQ(json["forecaster"], own ? mode : "gp");
+    EXPECT_EQ(json["prediction"]["forecaster"], own ? mode : "gp");
+    EXPECT_EQ(json["prediction"]["num_updates"], 25);  // 1 s at 25 Hz
+    // The ISO violation time is the moving and the stopped part.
+    EXPECT_NEAR(summary.safety.t_violation,
+                summary.safety.t_violation_moving + summary.safety.t_intrusion_stopped, 1e-9);
+    EXPECT_NEAR(
+        json["t_violation"].get<double>(),
+        json["t_violation_moving"].get<double>() + json["t_intrusion_stopped"].get<double>(), 1e-9);
+    EXPECT_GE(summary.cycles_nominal, summary.task_cycles);
+    EXPECT_EQ(summary.safety.n_pstop, static_cast<int>(json["stops"].size()));
+    EXPECT_EQ(summary.safety.n_reroute_attempted,
+              static_cast<int>(json["reroute_attempts"].size()));
+    EXPECT_EQ(json["n_collision_static"], 0);
+    EXPECT_EQ(json["n_collision_self"], 0);
+    // Every row has every column.
+    const std::string log = ReadFile(options.out_dir / "log.csv");
+    EXPECT_EQ(CountLines(log), 101);
+    std::istringstream rows(log);
+    std::string line;
+    while (std::getline(rows, line)) ASSERT_EQ(Fields(line).size(), kLogColumns) << line;
+  }
+}
+
+TEST_F(RunTest, BaselineModesLoadNoModel) {
+  for (const char* mode : {"constant_velocity", "oracle"}) {
+    SCOPED_TRACE(mode);
+    Scenario scenario = ShortScenario("mode: none", std::string("mode: ") + mode);
+    scenario.data.duration = 0.2;
+    scenario.predictor.model = "no/such/model.fsgp";  // never looked at
+    RunOptions options = Options();
+    options.no_video = true;
+    const RunSummary summary = RunScenario(scenario, options);
+    EXPECT_TRUE(summary.complete) << summary.error;
+    const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+    EXPECT_FALSE(json["prediction"].contains("model"));
+    EXPECT_EQ(json["prediction"]["num_updates"], 5);
+  }
+}
+
+TEST_F(RunTest, OracleRunIsPerfectlyCovered) {
+  Scenario scenario = ShortScenario("mode: none", "mode: oracle");
+  RunOptions options = Options();
+  options.no_video = true;
+  const RunSummary summary = RunScenario(scenario, options);
+  ASSERT_TRUE(summary.complete) << summary.error;
+  const HorizonMetrics& h = summary.prediction.horizons[0];  // 0.4 s
+  EXPECT_EQ(h.num_updates, 6);
+  EXPECT_EQ(h.coverage, 1.0);
+  EXPECT_EQ(h.mpjpe, 0.0);
+}
+
+TEST_F(RunTest, PredictorFailureStopsTheRobotAndTheRunGoesOn) {
+  // The oracle is cheap and lets the robot move here until update 5 (t = 0.2 s) fails.
+  for (bool nan : {false, true}) {
+    SCOPED_TRACE(nan ? "NaN regions" : "exception");
+    Scenario scenario = ShortScenario("mode: none", "mode: oracle");
+    scenario.data.duration = 1.0;
+    RunOptions options = Options();
+    options.no_video = true;
+    (nan ? options.nan_prediction_at_update : options.fail_prediction_at_update) = 5;
+    const RunSummary summary = RunScenario(scenario, options);
+    EXPECT_TRUE(summary.complete) << summary.error;
+    const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+    const auto stale = StopsWithCause(json, "PREDICTION_STALE");
+    ASSERT_EQ(stale.size(), 1u) << json["stops"].dump();
+    EXPECT_NEAR(stale[0]["t_trigger"].get<double>(), 0.2, 1e-9);
+    EXPECT_EQ(json["n_pstop_by_cause"]["PREDICTION_STALE"], 1);
+    // The failed update is not in the prediction metrics; the next ones are.
+    EXPECT_EQ(json["prediction"]["num_updates"], 24);
+    // The log has no forecast in the failed update's stride (t = 0.20 .. 0.23 s).
+    const std::string log = ReadFile(options.out_dir / "log.csv");
+    std::istringstream rows(log);
+    std::string line;
+    std::getline(rows, line);
+    int without_forecast = 0;
+    while (std::getline(rows, line)) without_forecast += Fields(line)[11].empty() ? 1 : 0;
+    EXPECT_EQ(without_forecast, 4);
+  }
+}
+
+TEST_F(RunTest, NanControllerInputIsAControllerFault) {
+  Scenario scenario = ShortScenario("mode: none", "mode: reactive");
+  scenario.data.duration = 1.0;
+  scenario.predictor.forecaster = ForecasterKind::kNone;
+  RunOptions options = Options();
+  options.no_video = true;
+  options.nan_robot_capsule_at_step = 20;
+  const RunSummary summary = RunScenario(scenario, options);
+  EXPECT_TRUE(summary.complete) << summary.error;
+  const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  const auto faults = StopsWithCause(json, "CONTROLLER_FAULT");
+  ASSERT_EQ(faults.size(), 1u) << json["stops"].dump();
+  EXPECT_NEAR(faults[0]["t_trigger"].get<double>(), 0.2, 1e-9);
+  EXPECT_FALSE(faults[0]["detail"].get<std::string>().empty());
+  // The metrics kept the true geometry: d_min is finite and the step's row logs the fault.
+  EXPECT_TRUE(json["d_min"].is_number());
+  EXPECT_TRUE(std::isfinite(summary.safety.d_min));
+  EXPECT_LT(summary.safety.alpha_mean, 1.0);
+}
+
+TEST_F(RunTest, WithoutThePersonInTheWayTheTaskIsNominal) {
+  // Mode none: the robot runs at alpha = 1, so the run is its own nominal task.
+  Scenario scenario = ShortScenario();
+  scenario.data.duration = 8.0;
+  scenario.predictor.forecaster = ForecasterKind::kNone;
+  RunOptions options = Options();
+  options.no_video = true;
+  const RunSummary summary = RunScenario(scenario, options);
+  ASSERT_TRUE(summary.complete) << summary.error;
+  ASSERT_GE(summary.cycles_nominal, 1);
+  EXPECT_EQ(summary.task_cycles, summary.cycles_nominal);
+  ASSERT_TRUE(summary.t_task.has_value());
+  ASSERT_TRUE(summary.t_task_nominal.has_value());
+  EXPECT_NEAR(*summary.t_task, *summary.t_task_nominal, 1e-9);
+  EXPECT_EQ(summary.success, true);
+  EXPECT_NEAR(summary.slowdown, 1.0, 1e-9);
+  const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  EXPECT_EQ(json["success"], true);
+  EXPECT_NEAR(json["slowdown"].get<double>(), 1.0, 1e-9);
+}
+
+TEST_F(RunTest, NominalTaskIsTheRolloutAtFullSpeed) {
+  TrajectoryOptions options = TrajectoryOptions::ForPanda(0.5);
+  const PandaVector q0 = Panda().q_ready;
+  PandaVector q1 = q0;
+  q1[0] += 0.5;
+  const Trajectory trajectory(q0, {Eigen::VectorXd(q0), Eigen::VectorXd(q1)}, options);
+  const double cycle = trajectory.nominal_cycle_duration();
+  const NominalTask task = CalcNominalTask(trajectory, 1000, 0.01);  // 10 s
+  EXPECT_EQ(task.cycles, static_cast<int>(std::floor(10.0 / cycle + 1e-9)));
+  ASSERT_TRUE(task.t_task.has_value());
+  EXPECT_NEAR(*task.t_task, task.cycles * cycle, 0.011);
+  EXPECT_NEAR(task.path_time, 10.0, 1e-9);
+  EXPECT_EQ(trajectory.path_time(), 0.0);  // rolled out on a copy
+  EXPECT_EQ(CalcNominalTask(trajectory, 0, 0.01).cycles, 0);
+}
+
+TEST_F(RunTest, PredictiveModeGivesTheSameLogForTheSameSeed) {
+  Scenario scenario = ShortScenario("mode: none", "mode: gp");
+  scenario.data.duration = 0.3;
+  RunOptions options = Options();
+  options.no_video = true;
+  RunScenario(scenario, options);
+  const std::string first = ReadFile(options.out_dir / "log.csv");
+  RunScenario(scenario, options);
+  EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), first);
+}
+
+TEST_F(RunTest, ThePiecesRunAloneOnARunState) {
+  Scenario scenario = ShortScenario("mode: none", "mode: oracle");
+  RunOptions options = Options();
+  options.no_video = true;
+  RunState state(scenario, options);
+  EXPECT_EQ(state.num_control_steps, 60);
+  EXPECT_EQ(state.update_stride, 4);
+  ASSERT_NE(state.forecaster, nullptr);
+  EXPECT_EQ(state.forecaster->source(), ForecastSource::kOracle);
+  // Sense: the true person and the robot at t = 0.
+  Sense(&state);
+  EXPECT_EQ(state.sensed.t, 0.0);
+  EXPECT_EQ(state.sensed.human.size(), static_cast<size_t>(kNumHumanParts));
+  EXPECT_EQ(state.sensed.robot.size(), PandaCapsules().size());
+  EXPECT_TRUE(state.sensed.contacts.empty());
+  // Predict: the oracle's regions at step j hold keyframe j.
+  Predict(&state);
+  ASSERT_TRUE(state.forecast.have);
+  EXPECT_EQ(state.forecast.update.keyframe, 0);
+  EXPECT_EQ(state.forecast.update.regions.size(), 50u);
+  HumanPose pose;
+  state.replay.CalcKeyframePose(7, &pose);
+  EXPECT_EQ(state.forecast.update.occupancy_W.mean_p_HJ[7], pose.p_WJ);
+  // Control: the controller saw the regions and the plan.
+  Control(&state);
+  EXPECT_EQ(state.input.human.predicted.size(), 50u);
+  EXPECT_FALSE(state.input.human.forecast_failed);
+  EXPECT_EQ(state.out.state, ControllerState::kNominal);
+  // Act, Record, StepPhysics: one row, the path advanced by alpha dt.
+  Act(&state);
+  EXPECT_NEAR(state.trajectory.path_time(), state.alpha * state.control_dt, 1e-12);
+  Record(&state);
+  EXPECT_EQ(CountLines(state.log_csv), 2);
+  StepPhysics(&state);
+  EXPECT_EQ(state.steps_done, 1);
+  EXPECT_NEAR(state.scene.data()->time, state.control_dt, 1e-12);
+  const RunSummary summary = Summarize(state);
+  EXPECT_FALSE(summary.complete);  // 1 of 60 steps
+  EXPECT_NEAR(summary.t_end, 0.01, 1e-12);
+  EXPECT_EQ(summary.prediction.num_updates, 1);
+  // A failing forecaster at the next update clears the forecast and flags the controller input.
+  state.step = 4;
+  state.options.fail_prediction_at_update = 1;
+  Sense(&state);
+  Predict(&state);
+  EXPECT_FALSE(state.forecast.have);
+  EXPECT_TRUE(state.forecast.failed);
+  EXPECT_THAT(state.forecast.error, HasSubstr("injected failure"));
+  Control(&state);
+  EXPECT_TRUE(state.input.human.forecast_failed);
+  EXPECT_TRUE(state.input.human.predicted.empty());
 }
 
 }  // namespace

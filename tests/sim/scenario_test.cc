@@ -147,7 +147,7 @@ recording:
 TEST(ScenarioTest, PredictorErrorsNameLineColumnAndKey) {
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sample: 10\n"),
             "12:3: unknown key 'sample' in predictor (known keys: forecaster, model, samples, "
-            "sampling, update_period, kappa, root_motion, root_acceleration_sd)");
+            "sampling, update_period, kappa, root_motion, root_acceleration_sd, calibration)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  forecaster: lstm\n"),
             "12:15: 'predictor.forecaster' = 'lstm'; must be one of gp, none");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sampling: joint\n"),
@@ -191,9 +191,12 @@ robot: {waypoints: [[0.45, 0.25, 0.85], [0.45, -0.25, 0.85]]}
 TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
             "12:3: unknown key 'reaction_tme' in controller (known keys: mode, human_speed_rule, "
-            "scaling_law, human_speed, reaction_time, braking_deceleration, max_stop_time, "
-            "intrusion_distance, human_uncertainty, robot_uncertainty, contact_speed_max, "
-            "alpha_increase_rate, resume_delay, resume_margin, resume_alpha)");
+            "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
+            "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
+            "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
+            "resume_margin, resume_alpha, check_horizon, max_prediction_age, reroute_alpha, "
+            "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
+            "reroute_lift, reroute_shift)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sede: 3\n"),
             "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
             "control_period, data, person, robot, controller, recording, predictor)");
@@ -235,11 +238,15 @@ person:
   EXPECT_EQ(ErrorOf(bad_vector), "6:13: 'person.position' must be a list of 3 numbers [x, y, z]");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
             "11:13: 'controller' must be a mapping of keys (known keys: mode, human_speed_rule, "
-            "scaling_law, human_speed, reaction_time, braking_deceleration, max_stop_time, "
-            "intrusion_distance, human_uncertainty, robot_uncertainty, contact_speed_max, "
-            "alpha_increase_rate, resume_delay, resume_margin, resume_alpha)");
+            "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
+            "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
+            "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
+            "resume_margin, resume_alpha, check_horizon, max_prediction_age, reroute_alpha, "
+            "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
+            "reroute_lift, reroute_shift)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  mode: predictive\n"),
-            "12:9: 'controller.mode' = 'predictive'; must be one of none, reactive");
+            "12:9: 'controller.mode' = 'predictive'; must be one of none, reactive, "
+            "constant_velocity, gp, oracle");
 }
 
 TEST(ScenarioTest, MissingRequiredFieldNamesTheKeyPath) {
@@ -351,6 +358,40 @@ TEST(ScenarioTest, UnreadableFileIsAnInputError) {
   EXPECT_THROW(ReadScenario(ScratchDir() / "missing.yaml"), InputError);
 }
 
+// The predictive controller keys and the region calibration: parsed, range-checked by key,
+// round-tripped; mode gp needs the GP forecaster.
+TEST(ScenarioTest, PredictiveControllerKeysAndCalibration) {
+  const Scenario s = ParseScenario(std::string(kMinimal) + R"(controller:
+  mode: oracle
+  check_horizon: 0.3
+  iso_floor: true
+  reroute: false
+  reroute_max_candidates: 2
+predictor:
+  calibration: [1.5]
+)",
+                                   "p.yaml");
+  EXPECT_EQ(s.controller.mode, ControllerMode::kOracle);
+  EXPECT_EQ(s.controller.predictive.check_horizon, 0.3);
+  EXPECT_TRUE(s.controller.predictive.iso_floor);
+  EXPECT_FALSE(s.controller.predictive.reroute);
+  EXPECT_EQ(s.controller.predictive.reroute_max_candidates, 2);
+  EXPECT_EQ(s.predictor.calibration, std::vector<double>{1.5});
+  const Scenario back = ParseScenario(WriteScenarioYaml(s), "back.yaml");
+  EXPECT_EQ(back.controller.predictive.check_horizon, 0.3);
+  EXPECT_TRUE(back.controller.predictive.iso_floor);
+  EXPECT_EQ(back.predictor.calibration, std::vector<double>{1.5});
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  check_horizon: 3\n"),
+            "12:18: 'controller.check_horizon' = 3 is out of range; must be in (0, 2]");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  calibration: [1, 0.5]\n"),
+            "12:20: 'predictor.calibration[1]' = 0.5 is out of range; must be in [1, 10]");
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "predictor:\n  calibration: [1, 1, 1]\n"),
+              HasSubstr("has 3 values"));
+  EXPECT_THAT(
+      ErrorOf(std::string(kMinimal) + "controller:\n  mode: gp\npredictor:\n  forecaster: none\n"),
+      HasSubstr("'controller.mode' = gp needs 'predictor.forecaster' = gp"));
+}
+
 TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
   const std::filesystem::path dir = FORESIGHT_SCENARIOS_DIR;
   for (const char* name :
@@ -380,6 +421,8 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
     EXPECT_EQ(b.controller.ssm.scaling_law, a.controller.ssm.scaling_law);
     EXPECT_EQ(b.controller.ssm.reaction_time, a.controller.ssm.reaction_time);
     EXPECT_EQ(b.controller.ssm.resume_alpha, a.controller.ssm.resume_alpha);
+    EXPECT_EQ(b.controller.predictive.check_horizon, a.controller.predictive.check_horizon);
+    EXPECT_EQ(b.controller.predictive.reroute, a.controller.predictive.reroute);
     EXPECT_EQ(b.recording.video, a.recording.video);
     EXPECT_EQ(b.recording.camera, a.recording.camera);
     EXPECT_EQ(b.recording.width, a.recording.width);

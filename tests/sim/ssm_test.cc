@@ -1,6 +1,6 @@
 // Tests src/sim/ssm.cc: the SSM formulas of safety.md 2 against hand calculations, the scaling
-// laws of 4.1 (the linear law is always SSM-safe), rate limiting (4.3), the pairwise assessment
-// and the `none` and `reactive` controllers (5, 6).
+// laws of 4.1 (the linear law is always SSM-safe), rate limiting (4.3) and the pairwise
+// assessment over several capsules. The controllers are tested in controller_test.cc.
 #include "foresight/sim/ssm.h"
 
 #include <gmock/gmock.h>
@@ -69,19 +69,6 @@ TEST(SsmEnumTest, NamesRoundTrip) {
   ASSERT_TRUE(StringToScalingLaw("exact", &law));
   EXPECT_EQ(law, ScalingLaw::kExact);
   EXPECT_FALSE(StringToScalingLaw("quadratic", &law));
-  ControllerMode mode{};
-  ASSERT_TRUE(StringToControllerMode("reactive", &mode));
-  EXPECT_EQ(mode, ControllerMode::kReactive);
-  EXPECT_STREQ(ControllerModeToString(ControllerMode::kNone), "none");
-  for (auto state :
-       {ControllerState::kNominal, ControllerState::kScaled, ControllerState::kRerouting,
-        ControllerState::kProtectiveStop, ControllerState::kHold}) {
-    ControllerState back{};
-    ASSERT_TRUE(StringToControllerState(ControllerStateToString(state), &back));
-    EXPECT_EQ(back, state);
-  }
-  EXPECT_STREQ(ControllerStateToString(ControllerState::kProtectiveStop), "PROTECTIVE_STOP");
-  EXPECT_STREQ(StopCauseToString(StopCause::kContact), "CONTACT");
 }
 
 // Hand calculations with T_r = 0.15 s, a_s = 2.5 m/s^2, C = 0, Z_d = Z_r = 0.02 m.
@@ -284,135 +271,55 @@ TEST(AssessSsmTest, RejectsSizeMismatch) {
                std::invalid_argument);
 }
 
-ControllerInput MakeInput(const OneArm& arm, double t, double dt, double alpha) {
-  ControllerInput input;
-  input.t = t;
-  input.dt = dt;
-  input.robot.capsules = arm.robot;
-  input.robot.nominal_velocity = arm.nominal;
-  input.robot.velocity = {{alpha * arm.nominal[0].v0, alpha * arm.nominal[0].v1}};
-  input.robot.alpha = alpha;
-  input.robot.max_alpha_decrease_rate = 10.0;
-  input.human.t_observed = t;
-  input.human.current = arm.human;
-  return input;
-}
-
-TEST(ControllerTest, NoneKeepsFullSpeedButReportsViolations) {
-  ControllerOptions options;
-  options.mode = ControllerMode::kNone;
-  auto controller = MakeSafetyController(options);
-  EXPECT_EQ(controller->mode(), ControllerMode::kNone);
-  OneArm arm;
-  arm.human[0].p0 = arm.human[0].p1 = Vector3d(0.3, 0, 0.5);  // d = 0.15
-  const ControllerOutput out = controller->Update(MakeInput(arm, 0.0, 0.01, 1.0));
-  EXPECT_EQ(out.alpha, 1.0);
-  EXPECT_EQ(out.state, ControllerState::kNominal);
-  EXPECT_TRUE(out.ssm.violation);
-  EXPECT_EQ(out.alpha_now, 0.0);
-  EXPECT_TRUE(controller->stop_events().empty());
-}
-
-TEST(ControllerTest, RejectsInvalidOptionsAndInput) {
-  ControllerOptions options;
-  options.ssm.reaction_time = -1.0;
-  EXPECT_THROW(MakeSafetyController(options), std::invalid_argument);
-  auto controller = MakeSafetyController(ControllerOptions{});
-  OneArm arm;
-  EXPECT_THROW(controller->Update(MakeInput(arm, 0.0, 0.0, 1.0)), std::invalid_argument);
-}
-
-TEST(ControllerTest, ReactiveScalesStopsHoldsAndResumes) {
-  const ControllerOptions options;  // rule iso13855, linear law
-  auto controller = MakeSafetyController(options);
-  OneArm arm;
-  constexpr double kDt = 0.01;
-  double t = 0.0;
-  double alpha = 1.0;
-  auto step = [&](double human_x) {
-    arm.human[0].p0 = arm.human[0].p1 = Vector3d(human_x, 0, 0.5);
-    const ControllerOutput out = controller->Update(MakeInput(arm, t, kDt, alpha));
-    alpha = out.alpha;
-    t += kDt;
-    return out;
-  };
-  // Far away: nominal.
-  ControllerOutput out = step(3.0);
-  EXPECT_EQ(out.state, ControllerState::kNominal);
-  EXPECT_EQ(out.alpha, 1.0);
-  // The human walks in at 0.5 m/s to d = 0.775 (human at x = 0.925): the robot slows down
-  // without ever violating SSM, since alpha is chosen for the separation one step later.
-  double x = 3.0;
-  while (x > 0.925 + 1e-9) {
-    x = std::max(0.925, x - 0.5 * kDt);
-    out = step(x);
-    ASSERT_FALSE(out.ssm.violation) << "x = " << x;
-    ASSERT_FALSE(out.stop_triggered) << "x = " << x;
+// Several robot and human capsules: every output of AssessSsm is the extreme over all pairs,
+// computed here pair by pair (taking the closest pair's alpha instead of the minimum over
+// pairs would fail: the closest pair is often a slow one).
+TEST(AssessSsmTest, EveryQuantityIsTheExtremeOverAllPairs) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> pos(-1.0, 1.0), vel(-1.5, 1.5), rad(0.02, 0.15);
+  auto point = [&] { return Vector3d(pos(rng), pos(rng), pos(rng)); };
+  auto velocity = [&] { return Vector3d(vel(rng), vel(rng), vel(rng)); };
+  int closest_pair_was_not_binding = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<Capsule> robot, human;
+    std::vector<CapsuleVelocity> v, v_nom;
+    for (int i = 0; i < 4; ++i) {
+      robot.push_back({point(), point(), rad(rng)});
+      const CapsuleVelocity nominal{velocity(), velocity()};
+      v_nom.push_back(nominal);
+      v.push_back({0.7 * nominal.v0, 0.7 * nominal.v1});
+    }
+    for (int j = 0; j < 5; ++j) human.push_back({3.0 * point(), 3.0 * point(), rad(rng)});
+    const SsmOptions options;
+    const double lookahead = 0.01;
+    const SsmAssessment all = AssessSsm(robot, v, v_nom, human, options, lookahead);
+    double alpha = 1.0, depth = -1e300, clearance = 1e300, d_min = 1e300;
+    bool violation = false;
+    double alpha_closest = 1.0;
+    for (size_t i = 0; i < robot.size(); ++i) {
+      for (size_t j = 0; j < human.size(); ++j) {
+        const SsmAssessment one =
+            AssessSsm(std::span(&robot[i], 1), std::span(&v[i], 1), std::span(&v_nom[i], 1),
+                      std::span(&human[j], 1), options, lookahead);
+        alpha = std::min(alpha, one.alpha_now);
+        depth = std::max(depth, one.max_violation_depth);
+        clearance = std::min(clearance, one.resume_clearance);
+        violation = violation || one.violation;
+        if (one.min_separation < d_min) {
+          d_min = one.min_separation;
+          alpha_closest = one.alpha_now;
+        }
+      }
+    }
+    EXPECT_NEAR(all.alpha_now, alpha, kTolerance);
+    EXPECT_NEAR(all.max_violation_depth, depth, kTolerance);
+    EXPECT_NEAR(all.resume_clearance, clearance, kTolerance);
+    EXPECT_NEAR(all.min_separation, d_min, kTolerance);
+    EXPECT_EQ(all.violation, violation);
+    if (alpha_closest > alpha + 1e-6) ++closest_pair_was_not_binding;
   }
-  for (int i = 0; i < 10; ++i) out = step(0.925);
-  EXPECT_EQ(out.state, ControllerState::kScaled);
-  // alpha_now for d = 0.775 less (2.0 + 1.0) m/s * 0.01 s of closing, rule iso13855.
-  const double expected_alpha = CalcCurrentSpeedScale(0.775 - 0.03, 1.0, options.ssm);
-  EXPECT_NEAR(out.alpha_now, expected_alpha, 1e-12);
-  EXPECT_NEAR(out.alpha, expected_alpha, 1e-12);
-  EXPECT_GT(expected_alpha, 0.3);
-  EXPECT_LT(expected_alpha, 0.6);
-  // The human steps within S_p(0) = 0.34 m: stop, brake at 10/s, hold.
-  const double alpha_trigger = out.alpha;
-  out = step(0.4);  // d = 0.25
-  EXPECT_TRUE(out.stop_triggered);
-  EXPECT_EQ(out.state, ControllerState::kProtectiveStop);
-  EXPECT_NEAR(out.alpha, alpha_trigger - 0.1, 1e-12);
-  const double t_trigger = t - kDt;
-  const int braking_steps = static_cast<int>(std::ceil(alpha_trigger / 0.1 - 1e-9));
-  for (int i = 1; i < braking_steps; ++i) {
-    out = step(0.4);
-    EXPECT_EQ(out.state,
-              i + 1 == braking_steps ? ControllerState::kHold : ControllerState::kProtectiveStop);
-  }
-  EXPECT_EQ(out.state, ControllerState::kHold);
-  EXPECT_EQ(out.alpha, 0.0);
-  ASSERT_EQ(controller->stop_events().size(), 1u);
-  const StopEvent& event = controller->stop_events()[0];
-  EXPECT_EQ(event.cause, StopCause::kCurrentViolation);
-  EXPECT_NEAR(event.t_trigger, t_trigger, 1e-12);
-  EXPECT_NEAR(event.separation, 0.25, 1e-12);
-  ASSERT_TRUE(event.t_standstill.has_value());
-  EXPECT_NEAR(*event.t_standstill, t_trigger + (braking_steps - 1) * kDt, 1e-9);
-  EXPECT_FALSE(event.stop_model_exceeded);
-  // Braking distance: the speeds alpha_trigger, alpha_trigger - 0.1, ... over 0.01 s each.
-  double braking_distance = 0.0;
-  for (int i = 0; i < braking_steps; ++i) braking_distance += (alpha_trigger - 0.1 * i) * kDt;
-  EXPECT_NEAR(event.braking_distance, braking_distance, 1e-12);
-  EXPECT_NEAR(event.robot_speed, alpha_trigger, 1e-12);
-  // Still close: hold.
-  for (int i = 0; i < 50; ++i) out = step(0.4);
-  EXPECT_EQ(out.state, ControllerState::kHold);
-  // Far away the resume condition d >= S_p(0.3 v_nom) + 0.05 holds: released once it has held
-  // for 0.3 s (30 steps), then alpha ramps up at 0.5/s.
-  int steps_to_resume = 0;
-  do {
-    out = step(3.0);
-    ++steps_to_resume;
-  } while (!out.resumed && steps_to_resume < 100);
-  EXPECT_EQ(steps_to_resume, 30);
-  EXPECT_EQ(out.state, ControllerState::kScaled);
-  EXPECT_NEAR(out.alpha, 0.005, 1e-12);
-  ASSERT_TRUE(controller->stop_events()[0].t_resume.has_value());
-  for (int i = 0; i < 199; ++i) out = step(3.0);
-  EXPECT_NEAR(out.alpha, 1.0, 1e-9);
-  EXPECT_EQ(out.state, ControllerState::kNominal);
-}
-
-TEST(ControllerTest, ReactiveStopsOnContact) {
-  auto controller = MakeSafetyController(ControllerOptions{});
-  OneArm arm;
-  arm.human[0].p0 = arm.human[0].p1 = Vector3d(3, 0, 0.5);
-  ControllerInput input = MakeInput(arm, 0.0, 0.01, 1.0);
-  input.robot.human_contact = true;
-  const ControllerOutput out = controller->Update(input);
-  EXPECT_TRUE(out.stop_triggered);
-  EXPECT_EQ(controller->stop_events().back().cause, StopCause::kContact);
+  // The cases must include ones where the closest pair does not decide alpha.
+  EXPECT_GT(closest_pair_was_not_binding, 10);
 }
 
 }  // namespace

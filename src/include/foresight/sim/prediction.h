@@ -53,11 +53,16 @@ struct PredictedRegionOptions {
   double kappa = 2.80;              ///< sigma multiplier (95 % of a 3-D Gaussian), > 0
   double human_uncertainty = 0.02;  ///< [Z_d] added to every radius [m], >= 0
   HumanBodyOptions body;            ///< r_part, the body radii of safety.md 1.2
+  /// c_k of safety.md 3.3 for k = 1..F: each >= 1; empty means 1 at every step, one value
+  /// applies to every step. (Model files carry none yet; the scenario's predictor.calibration.)
+  std::vector<double> calibration;
+  /// c_k (1-based step), 1 where calibration has no entry.
+  double CalibrationAt(int k) const;
   bool IsValid(std::string* error) const;
 };
 
 /// Part regions of each predicted step, in HumanPart order:
-///   rho_jk = kappa max_i sigma_jk,i + r_part(j) + Z_d,
+///   rho_jk = kappa c_k max_i sigma_jk,i + r_part(j) + Z_d,
 ///   region (part, k) = capsule mu_a,k -> mu_b,k (a = joint_from, b = joint_to of HumanPartTable)
 ///     with radius max(rho_a,k, rho_b,k) + max(|mu_a,k+1 - mu_a,k|, |mu_b,k+1 - mu_b,k|) / 2.
 /// The displacement term covers the motion between step k and k + 1; the last step (k = F) uses

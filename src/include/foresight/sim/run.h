@@ -1,34 +1,73 @@
 // One simulated run of a scenario: the work cell, the replayed person, the Panda's cyclic
-// pick-and-place (IK -> joint-space trajectory advanced by the controller's alpha), the safety
-// controller, and the outputs written atomically into one directory:
+// pick-and-place (IK -> joint-space trajectory advanced by the controller's alpha), the
+// forecaster of the controller mode (run_forecast.h), the safety controller (controller.h),
+// and the outputs written atomically into one directory. The loop itself and its pieces
+// (Sense, Predict, Control, Act, Record, StepPhysics) are in run_loop.h.
+//
 //   log.csv        one row per control step: t, d, closest robot link and human part, S_p,
-//                  v_dir, alpha_now, alpha, state, contact, cycles, pred_age (t - t_observed of
-//                  the prediction in use; empty before the first or without a predictor),
-//                  pred_d_min (CalcPredictedSeparation of the current robot capsules and the
-//                  predicted regions; empty without a prediction)
-//   summary.json   safety.md 7 metrics, task cycles, wall time, real-time factor, MuJoCo
-//                  warnings, "complete" (false if interrupted or failed mid-run), and
-//                  "prediction" (PredictionSummary: latency, coverage/mpjpe/region size at 0.4,
-//                  1.0, 2.0 s; only the forecaster's name with forecaster none)
-// With predictor.forecaster gp the model is loaded before anything is written, and the predictor
-// updates at every control step whose index is a multiple of update_period / control_period
-// (ceil(steps / that) updates per run, 300 for 12 s at 25 Hz) from the newest replay keyframe at
-// or before t (prediction.h, seed PredictionSeed(scenario.seed, update index)); its regions go
-// into HumanOccupancy::predicted with t_observed = that keyframe's time. The reactive controller
-// does not use them yet. The video (recording.regions) draws the regions at 0.4, 1.0 and 2.0 s
-// in green, amber and red, except those wider than 1.5 m, and the overlay gives the latency and
-// every horizon's mean region radius.
+//                  v_dir, alpha_now, alpha (applied), state, contact, cycles, pred_age
+//                  (t - t_observed of the forecast in use; empty before the first, without a
+//                  forecaster or after a failed update), pred_d_min (CalcPredictedSeparation of
+//                  the current robot capsules and the regions in use; empty likewise),
+//                  alpha_guard, alpha_pred, t_c (time to the predicted conflict [s]; empty when
+//                  there is none), fallback (1 if the step used the reactive law because the
+//                  forecast was stale, missing or failed)
+//   summary.json   safety.md 7: every SafetySummary field (safety_metrics.h) at the top level
+//                  (d_min, t_violation = t_violation_moving + t_intrusion_stopped, t_unsafe,
+//                  n_unsafe, hindsight_margin_min, contact energy, collisions, stops by cause,
+//                  reroutes, ...), the stop events and reroute attempts, the task numbers below,
+//                  wall time, real-time factor, MuJoCo warnings, "complete" (false if
+//                  interrupted or failed mid-run), and "prediction" (PredictionSummary of the
+//                  forecast in use: latency, coverage / mpjpe / region size at 0.4, 1.0, 2.0 s;
+//                  only the forecaster's name without one)
 //   scenario.yaml  the resolved scenario (every default filled in)
 //   video.mp4      H.264 (recording.video and not RunOptions::no_video)
+//
+// Prediction: every update_period (a multiple of the control period; ceil(steps / stride)
+// updates per run, 300 for 12 s at 25 Hz) the forecaster predicts from the newest replay
+// keyframe at or before t (GP seed PredictionSeed(scenario.seed, update index)); its regions go
+// into HumanOccupancy::predicted with t_observed = that keyframe's time. A forecaster that
+// throws or returns a non-finite value sets HumanOccupancy::forecast_failed and clears the
+// regions until the next good update; the run goes on (a predictive controller then stops,
+// PREDICTION_STALE). The GP model is loaded before anything is written.
+//
+// Hindsight safety (safety.md 7.2) is the one place the run reads the recording's future: at
+// each moving step the true human capsules at t and every 0.02 s up to t + T_r + v / a_s
+// (v = max robot end-point speed) feed CalcHindsightMargin. Contacts (7.1) are MuJoCo's
+// robot-human contacts with dist <= 0; v_rel = |v_robot - v_human| at the contact point (the
+// robot link's point velocity, the human bone's from the replay). Static and self collisions
+// come from the robot's capsules (MuJoCo generates no such contacts in the work cell).
+//
+// Task numbers. The nominal task is the same trajectory rolled out without the person at
+// alpha = 1 for the run's duration with the run's control period (no MuJoCo):
+//   cycles_nominal   its completed cycles
+//   t_task_nominal   the completion time of its last cycle [s] (null if cycles_nominal = 0)
+//   t_task           when the run completed cycles_nominal cycles [s] (null if it did not, or
+//                    if cycles_nominal = 0)
+//   success          t_task is not null (null, "not judged", if cycles_nominal = 0)
+//   path_time        the path time the run reached [s] (Trajectory::path_time)
+//   slowdown         t_end / path_time: the work-rate slowdown, 1 at full speed, null (+inf)
+//                    if the robot never moved
+//
+// The video draws the forecast's regions at 0.4, 1.0 and 2.0 s in green, amber and red (not
+// those wider than 0.6 m), the three regions of the controller's first conflicting stop window
+// nearest the robot in magenta, and the closest robot-human pair as a thin cyan line; the
+// overlay gives t, d, S_p, alpha, alpha_pred, mode and state, the fallback reason, the
+// forecaster and its latency, and every horizon's mean region radius.
 #pragma once
 
 #include <atomic>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
+#include "foresight/sim/run_forecast.h"
+#include "foresight/sim/safety_metrics.h"
 #include "foresight/sim/scenario.h"
 
 namespace foresight::sim {
@@ -42,36 +81,44 @@ struct RunOptions {
   /// Polled every control step; when it becomes true the run stops and writes its outputs with
   /// "complete": false (the CLI sets it from SIGINT).
   const std::atomic<bool>* stop_requested = nullptr;
+  // Fault injection for tests (-1: off). Indices count from 0.
+  /// The forecaster throws at this update (a predictor failure).
+  int fail_prediction_at_update = -1;
+  /// This update's regions get a NaN radius (a non-finite forecast).
+  int nan_prediction_at_update = -1;
+  /// The controller's input at this control step gets a NaN robot capsule end point (the
+  /// metrics keep the true capsules): the fail-safe wrapper's CONTROLLER_FAULT stop.
+  int nan_robot_capsule_at_step = -1;
 };
 
 /// Metrics and bookkeeping of one run (summary.json).
 struct RunSummary {
   bool complete = false;
-  std::string error;                  ///< why the run ended early (empty if it did not)
-  double t_end = 0.0;                 ///< simulated time reached [s]
-  double d_min = 0.0;                 ///< min separation over the run [m]
-  double t_dmin = 0.0;                ///< when [s]
-  std::vector<double> d_min_by_part;  ///< (kNumHumanParts) [m]
-  double t_violation = 0.0;           ///< time with d < S_p (ISO, any pair) [s]
-  int n_violation = 0;                ///< violation episodes
-  double max_violation_depth = 0.0;   ///< max(S_p - d) [m] (<= 0: never violated)
-  double violation_integral = 0.0;    ///< integral of max(0, S_p - d) dt [m s]
-  int n_pstop = 0;
-  double pstop_time_total = 0.0, pstop_time_max = 0.0;  ///< [s]
-  double alpha_mean = 1.0;
-  double time_scaled_fraction = 0.0;  ///< fraction of control steps with alpha < 1
-  int n_contact = 0;                  ///< robot-human contact episodes (MuJoCo contacts)
-  int n_contact_critical = 0;         ///< of those, with robot speed > contact_speed_max
+  std::string error;   ///< why the run ended early (empty if it did not)
+  double t_end = 0.0;  ///< simulated time reached [s]
+  ControllerMode controller_mode = ControllerMode::kReactive;
+  ForecastSource forecaster = ForecastSource::kNone;  ///< the forecast the controller saw
+  SafetySummary safety;                               ///< safety.md 7 (safety_metrics.h)
+  std::vector<StopEvent> stops;                       ///< every protective stop, in order
+  std::vector<RerouteAttempt> reroute_attempts;       ///< every reroute attempt, in order
+  // The task (run.h file comment).
   int task_cycles = 0;
   std::vector<double> cycle_times;  ///< completion time of each cycle [s]
-  double run_wall_time = 0.0;       ///< [s]
-  double rtf = 0.0;                 ///< simulated / wall time
-  int mujoco_warnings = 0;          ///< sum of d->warning[i].number plus warning messages
+  int cycles_nominal = 0;
+  std::optional<double> t_task_nominal;  ///< [s]
+  std::optional<double> t_task;          ///< [s]
+  std::optional<bool> success;
+  double path_time = 0.0;  ///< [s]
+  double slowdown = std::numeric_limits<double>::infinity();
+  // Cost and bookkeeping.
+  double run_wall_time = 0.0;  ///< [s]
+  double rtf = 0.0;            ///< simulated / wall time
+  int mujoco_warnings = 0;     ///< sum of d->warning[i].number plus warning messages
   bool video_requested = false;
   bool video_written = false;
   int video_frames = 0;
   std::string video_error;
-  PredictionSummary prediction;  ///< forecaster kNone: no prediction
+  PredictionSummary prediction;  ///< ForecastSource::kNone: no prediction
 
   nlohmann::json ToJson() const;
 };

@@ -28,8 +28,9 @@
 //     profile: quintic                # optional, quintic | trapezoidal
 //     dwell_time: 0.2                 # optional, rest at each waypoint [s]
 //   controller:
-//     mode: reactive                  # optional, none | reactive
-//     ...                             # optional, every SsmOptions field (ssm.h)
+//     mode: reactive                  # optional, none | reactive | constant_velocity | gp | oracle
+//     ...                             # optional, every SsmOptions field (ssm.h) and every
+//                                     # PredictiveOptions field (controller.h)
 //   recording:
 //     video: true                     # optional
 //     camera: overview                # optional
@@ -47,6 +48,7 @@
 //     kappa: 2.80                     # region radius factor on sigma (safety.md 3.2), (0, 10]
 //     root_motion: true               # constant-velocity root model (root_motion.h)
 //     root_acceleration_sd: 0.5       # [m/s^2] its unmodelled acceleration, [0, 10]
+//     calibration: []                 # c_k >= 1 on kappa sigma: [] (1), [c] or 50 values
 #pragma once
 
 #include <Eigen/Core>
@@ -58,7 +60,7 @@
 
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/motion_io.h"
-#include "foresight/sim/ssm.h"
+#include "foresight/sim/controller.h"
 #include "foresight/sim/trajectory.h"
 
 namespace foresight::sim {
@@ -117,6 +119,9 @@ struct PredictorOptions {
   double kappa = 2.80;                              ///< safety.md 3.2, (0, 10]
   bool root_motion = true;                          ///< ApplyRootMotion; false: root frozen
   double root_acceleration_sd = 0.5;                ///< [m/s^2], [0, 10]
+  /// Per-step calibration factors c_k >= 1 of the regions (safety.md 3.3): empty (1 at every
+  /// step), one value for every step, or one per predicted step.
+  std::vector<double> calibration;
 };
 
 /// One run, fully resolved (defaults filled in).

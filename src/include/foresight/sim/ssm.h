@@ -1,5 +1,5 @@
 // ISO/TS 15066 speed and separation monitoring (SSM, safety.md 2), the speed scaling law
-// (safety.md 4) and the safety controllers that turn them into a path-speed factor alpha.
+// (safety.md 4.1) and the rate limit of 4.3: pure formulas, no state.
 //
 // With constant braking deceleration a_s, the protective separation distance for a directed
 // robot speed v [m/s] and a human speed v_h is (safety.md 2.2)
@@ -11,12 +11,7 @@
 // (0 when D <= 0). Under the `iso13855` human-speed rule S_p uses v_h = 2.0 m/s, and if that
 // exceeds 0.5 m, v_h = 1.6 m/s floored at 0.5 m.
 //
-// A controller sees the robot as capsules with end-point velocities and the human only through
-// HumanOccupancy (the current true pose and the predicted regions), and returns alpha and
-// a state every control step:
-//
-//   auto controller = MakeSafetyController(options);
-//   ControllerOutput out = controller->Update(input);   // out.alpha -> Trajectory::Advance
+// The controllers that use these formulas are in controller.h.
 #pragma once
 
 #include <Eigen/Core>
@@ -152,122 +147,5 @@ SsmAssessment AssessSsm(std::span<const Capsule> robot, std::span<const CapsuleV
 
 /// The largest human speed options.human_speed_rule can assume [m/s] (2.0 for iso13855).
 double MaxHumanSpeed(const SsmOptions& options);
-
-// ---------------------------------------------------------------------------------------------
-// Controllers
-
-/// Which controller runs.
-enum class ControllerMode {
-  kNone,      ///< alpha = 1 always; metrics are still computed
-  kReactive,  ///< alpha = alpha_now from the current geometry; stop on a current violation
-};
-const char* ControllerModeToString(ControllerMode mode);  ///< "none", "reactive"
-bool StringToControllerMode(std::string_view name, ControllerMode* mode);
-
-/// The states of safety.md 5. PROTECTIVE_STOP is the controlled braking after a trigger; HOLD
-/// the standstill that follows it until the resume condition of safety.md 6 is met.
-enum class ControllerState { kNominal, kScaled, kRerouting, kProtectiveStop, kHold };
-/// "NOMINAL", "SCALED", "REROUTING", "PROTECTIVE_STOP", "HOLD".
-const char* ControllerStateToString(ControllerState state);
-bool StringToControllerState(std::string_view name, ControllerState* state);
-/// True in PROTECTIVE_STOP and HOLD.
-inline bool IsStopped(ControllerState state) {
-  return state == ControllerState::kProtectiveStop || state == ControllerState::kHold;
-}
-
-/// Why a protective stop was triggered (safety.md 6).
-enum class StopCause { kCurrentViolation, kPredictedNoAlternative, kPredictionStale, kContact };
-/// "CURRENT_VIOLATION", "PREDICTED_NO_ALTERNATIVE", "PREDICTION_STALE", "CONTACT".
-const char* StopCauseToString(StopCause cause);
-
-/// Options of every controller.
-struct ControllerOptions {
-  ControllerMode mode = ControllerMode::kReactive;
-  SsmOptions ssm;
-  HumanBodyOptions body;  ///< radii of the human capsules the controller builds regions from
-  bool IsValid(std::string* error) const;
-};
-
-/// What a controller knows of the human at one control step (architecture.md: the controller
-/// sees the predictor only through this). Frames: W, [m].
-struct HumanOccupancy {
-  double t_observed = 0.0;  ///< time of the newest observation used [s]
-  /// (kNumHumanParts) body-part capsules of the observed (k = 0) pose in HumanPart order;
-  /// already sized with the body radii.
-  std::vector<Capsule> current;
-  /// Forecast regions (prediction.h CalcPredictedRegions), empty with forecaster none:
-  /// predicted[k - 1] holds the kNumHumanParts part regions (radius rho of safety.md 3.2) at
-  /// t_observed + k * step_dt. The reactive controller does not use them yet.
-  std::vector<std::vector<Capsule>> predicted;
-  double step_dt = 0.04;  ///< [s]
-};
-
-/// The robot at one control step, as the controller sees it (W, [m], [m/s]).
-struct RobotSafetyInput {
-  std::vector<Capsule> capsules;           ///< robot capsules at the current state
-  std::vector<std::string> capsule_names;  ///< (capsules.size() or empty) names for logs
-  /// (capsules.size()) current end-point velocities [m/s]
-  std::vector<CapsuleVelocity> velocity;
-  /// (capsules.size()) end-point velocities at path speed 1 along the plan [m/s]
-  std::vector<CapsuleVelocity> nominal_velocity;
-  double alpha = 1.0;  ///< path speed the trajectory applied in the last step
-  /// Fastest admissible decrease of alpha from the stop model [1/s] (Trajectory::
-  /// CalcMaxSpeedScaleDecreaseRate); +infinity at rest.
-  double max_alpha_decrease_rate = std::numeric_limits<double>::infinity();
-  bool human_contact = false;  ///< a robot-human contact is detected now (MuJoCo contacts)
-};
-
-/// Input of one control step.
-struct ControllerInput {
-  double t = 0.0;   ///< simulation time [s]
-  double dt = 0.0;  ///< time since the previous step [s], > 0
-  RobotSafetyInput robot;
-  HumanOccupancy human;
-};
-
-/// Output of one control step; `ssm` is computed in every mode (safety.md 2.4: the
-/// ISO-conservative check always feeds the metrics).
-struct ControllerOutput {
-  double alpha = 1.0;         ///< rate-limited command for Trajectory::Advance, in [0, 1]
-  double alpha_target = 1.0;  ///< before rate limiting
-  double alpha_now = 1.0;     ///< current-state factor (4.1)
-  double alpha_pred = 1.0;    ///< prediction factor (4.2); 1 without a predictor
-  ControllerState state = ControllerState::kNominal;
-  bool stop_triggered = false;  ///< a protective stop started in this step
-  bool resumed = false;         ///< the robot was released from HOLD in this step
-  SsmAssessment ssm;
-};
-
-/// One protective stop (safety.md 6). Times in simulation time [s].
-struct StopEvent {
-  double t_trigger = 0.0;
-  StopCause cause = StopCause::kCurrentViolation;
-  double separation = 0.0;             ///< d at trigger [m]
-  double protective_separation = 0.0;  ///< S_p at trigger [m]
-  double robot_speed = 0.0;            ///< max robot end-point speed at trigger [m/s]
-  std::optional<double> t_standstill;  ///< when alpha reached 0
-  /// Upper bound of the braking distance: integral of the max end-point speed from trigger to
-  /// standstill [m].
-  double braking_distance = 0.0;
-  std::optional<double> t_resume;    ///< when released (empty while stopped)
-  bool stop_model_exceeded = false;  ///< t_standstill - t_trigger > max_stop_time
-  /// t_resume - t_trigger, or up to `t` for a stop that has not ended.
-  double Duration(double t) const { return t_resume.value_or(t) - t_trigger; }
-};
-
-/// The interface every safety controller implements (none, reactive, later predictive).
-class SafetyController {
- public:
-  virtual ~SafetyController() = default;
-  /// One control step. @throws std::invalid_argument on inconsistent input sizes or dt <= 0.
-  virtual ControllerOutput Update(const ControllerInput& input) = 0;
-  virtual ControllerState state() const = 0;
-  virtual ControllerMode mode() const = 0;
-  /// Every protective stop so far, in order (the last one may still be open).
-  virtual const std::vector<StopEvent>& stop_events() const = 0;
-};
-
-/// Builds the controller of options.mode. @throws std::invalid_argument if options are invalid.
-std::unique_ptr<SafetyController> MakeSafetyController(const ControllerOptions& options);
 
 }  // namespace foresight::sim

@@ -84,7 +84,9 @@ class Trajectory {
 
   /// The fastest decrease of alpha the stop model allows now: min_j ddq_stop_j / |dq_j/ds|
   /// [1/s]; +infinity where the path is at rest.
-  double CalcMaxSpeedScaleDecreaseRate() const;
+  double CalcMaxSpeedScaleDecreaseRate() const { return CalcMaxSpeedScaleDecreaseRate(s_); }
+  /// The same at path time s (>= path_time()) [1/s].
+  double CalcMaxSpeedScaleDecreaseRate(double s) const;
 
   /// Moves alpha toward alpha_command (clamped to [0, 1]) within the rate limits (increase
   /// max_alpha_increase_rate, decrease CalcMaxSpeedScaleDecreaseRate()), then s += alpha * dt.

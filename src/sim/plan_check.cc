@@ -1,0 +1,228 @@
+// Implementation of foresight/sim/plan_check.h.
+#include "foresight/sim/plan_check.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "foresight/predictor/error.h"
+
+namespace foresight::sim {
+
+namespace {
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+// Rounding slack when mapping times to steps [-].
+constexpr double kStepSlack = 1e-9;
+
+// The larger displacement of the two end points between two capsules [m].
+double EndDisplacement(const Capsule& a, const Capsule& b) {
+  return std::max((a.p0 - b.p0).norm(), (a.p1 - b.p1).norm());
+}
+
+}  // namespace
+
+PlanCheckOptions PlanCheckOptions::From(const SsmOptions& ssm,
+                                        const PredictiveOptions& predictive) {
+  PlanCheckOptions o;
+  o.reaction_time = ssm.reaction_time;
+  o.robot_uncertainty = ssm.robot_uncertainty;
+  o.human_uncertainty = ssm.human_uncertainty;
+  o.human_speed = MaxHumanSpeed(ssm);
+  o.check_horizon = predictive.check_horizon;
+  return o;
+}
+
+RegionTimeline::RegionTimeline(const HumanOccupancy& human, const PlanCheckOptions& options)
+    : t_observed_(human.t_observed), dt_(human.step_dt), human_speed_(options.human_speed) {
+  FORESIGHT_THROW_UNLESS(dt_ > 0.0, "step_dt = " + std::to_string(dt_));
+  FORESIGHT_THROW_UNLESS(static_cast<int>(human.current.size()) == kNumHumanParts,
+                         std::to_string(human.current.size()) + " observed part capsules");
+  steps_.reserve(human.predicted.size() + 1);
+  steps_.push_back(human.current);
+  for (size_t k = 0; k < human.predicted.size(); ++k) {
+    FORESIGHT_THROW_UNLESS(static_cast<int>(human.predicted[k].size()) == kNumHumanParts,
+                           "predicted step " + std::to_string(k + 1) + " has " +
+                               std::to_string(human.predicted[k].size()) + " regions");
+    steps_.push_back(human.predicted[k]);
+  }
+  // The observed pose: sensing uncertainty, and half the motion to the first predicted step as
+  // every predicted region carries for its own next step.
+  for (int p = 0; p < kNumHumanParts; ++p) {
+    Capsule& c = steps_[0][p];
+    c.radius += options.human_uncertainty;
+    if (steps_.size() > 1) c.radius += 0.5 * EndDisplacement(c, steps_[1][p]);
+  }
+}
+
+void RegionTimeline::StepRange(double t_a, double t_b, int* j_a, int* j_b,
+                               double* overshoot) const {
+  const int last = last_step();
+  *j_a = std::clamp(static_cast<int>(std::floor((t_a - t_observed_) / dt_ + kStepSlack)), 0, last);
+  const int end = static_cast<int>(std::ceil((t_b - t_observed_) / dt_ - kStepSlack));
+  *j_b = std::clamp(end, *j_a, last);
+  *overshoot = std::max(0.0, t_b - (t_observed_ + last * dt_));
+}
+
+void RegionTimeline::WindowBounds(double t_a, double t_b, int* j_a, int* j_b, double* growth,
+                                  std::vector<Capsule>* bounds) const {
+  double overshoot = 0.0;
+  StepRange(t_a, t_b, j_a, j_b, &overshoot);
+  *growth = human_speed_ * overshoot;  // only step F grows
+  const int last = last_step();
+  bounds->resize(kNumHumanParts);
+  for (int p = 0; p < kNumHumanParts; ++p) {
+    // The capsule on step j_a's segment whose radius covers every step's region of the window
+    // (a point of step j's segment is within the end displacement of the matching point of
+    // step j_a's segment, by convexity).
+    const Capsule& base = steps_[*j_a][p];
+    Capsule& bound = (*bounds)[p];
+    bound = base;
+    for (int j = *j_a; j <= *j_b; ++j) {
+      const Capsule& c = steps_[j][p];
+      const double r = c.radius + (j == last ? *growth : 0.0);
+      bound.radius = std::max(bound.radius, r + EndDisplacement(c, base));
+    }
+  }
+}
+
+double RegionTimeline::CalcWindowDistance(std::span<const Capsule> robot, double t_a, double t_b,
+                                          double enough, WindowHit* hit) const {
+  thread_local std::vector<CapsuleVelocity> resting;
+  resting.assign(robot.size(), CapsuleVelocity{});
+  return CalcMargin(robot, StopReach{resting, 0.0, 0.0}, t_a, t_b, enough, hit);
+}
+
+double RegionTimeline::CalcWindowMargin(std::span<const Capsule> robot, const StopReach& reach,
+                                        double t_a, double t_b, WindowHit* hit) const {
+  return CalcMargin(robot, reach, t_a, t_b, 0.0, hit);
+}
+
+double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReach& reach,
+                                  double t_a, double t_b, double enough, WindowHit* hit) const {
+  FORESIGHT_THROW_UNLESS(reach.velocity.size() == robot.size());
+  int j_a = 0, j_b = 0;
+  double growth = 0.0;
+  thread_local std::vector<Capsule> bounds;
+  WindowBounds(t_a, t_b, &j_a, &j_b, &growth, &bounds);
+  const int last = last_step();
+  double best = kInfinity;
+  WindowHit best_hit;
+  for (size_t i = 0; i < robot.size(); ++i) {
+    const CapsuleVelocity& v = reach.velocity[i];
+    // The full speed bounds every directed speed of the capsule's points.
+    const double reach_max = std::max(v.v0.norm(), v.v1.norm()) * reach.time + reach.margin;
+    for (int p = 0; p < kNumHumanParts; ++p) {
+      const double m_bound = CalcCapsuleDistance(robot[i], bounds[p]).distance - reach_max;
+      if (m_bound >= best) continue;  // cannot lower the minimum
+      if (m_bound >= enough) {        // a lower bound is all the caller needs
+        best = m_bound;
+        best_hit = WindowHit{j_a, p, static_cast<int>(i)};
+        continue;
+      }
+      for (int j = j_a; j <= j_b; ++j) {
+        Capsule c = steps_[j][p];
+        if (j == last) c.radius += growth;
+        const CapsuleDistance d = CalcCapsuleDistance(robot[i], c);
+        const Eigen::Vector3d n = UnitVectorOrZero(d.p_a, d.p_b);
+        const Eigen::Vector3d v_point = v.At(d.s);
+        const double v_dir = n.isZero() ? v_point.norm() : CalcDirectedSpeed(v_point, n);
+        const double m = d.distance - v_dir * reach.time - reach.margin;
+        if (m < best) {
+          best = m;
+          best_hit = WindowHit{j, p, static_cast<int>(i)};
+        }
+      }
+    }
+  }
+  if (hit != nullptr) *hit = best_hit;
+  return best;
+}
+
+std::vector<Capsule> RegionTimeline::WindowRegions(double t_a, double t_b) const {
+  int j_a = 0, j_b = 0;
+  double overshoot = 0.0;
+  StepRange(t_a, t_b, &j_a, &j_b, &overshoot);
+  std::vector<Capsule> out;
+  for (int j = j_a; j <= j_b; ++j) {
+    for (Capsule c : steps_[j]) {
+      if (j == last_step()) c.radius += human_speed_ * overshoot;
+      out.push_back(c);
+    }
+  }
+  return out;
+}
+
+PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, double t_now,
+                                 const RegionTimeline& regions, const PlanCheckOptions& options) {
+  const double dt = regions.step_dt();
+  const int n = 1 + static_cast<int>(std::floor(options.check_horizon / dt + kStepSlack));
+  const RetimedPlan retimed = plan.Retime(alpha_target, dt, n);
+  const double t_r = options.reaction_time;
+  thread_local std::vector<Capsule> robot;
+  thread_local std::vector<CapsuleVelocity> velocity;
+  PlanCheckResult result;
+  for (int k = 0; k < n; ++k) {
+    const double s = retimed.path_time[k];
+    const double alpha = retimed.alpha[k];
+    plan.CalcCapsulePathVelocities(s, &velocity);
+    for (CapsuleVelocity& v : velocity) {
+      v.v0 *= alpha;
+      v.v1 *= alpha;
+    }
+    // The stop, with the braking rate of its start and of where it ends (the rate changes
+    // along the path; the smaller one bounds the stop).
+    double t_s = plan.CalcStopTime(s, alpha);
+    const double s_end = s + alpha * (t_r + 0.5 * t_s);
+    t_s = std::max(t_s, plan.CalcStopTime(s_end, alpha));
+    const RegionTimeline::StopReach reach{velocity, t_r + 0.5 * t_s, options.robot_uncertainty};
+    const double t_k = t_now + k * dt;
+    const double t_end = t_k + t_r + t_s;
+    plan.CalcCapsules(s, &robot);
+    WindowHit hit;
+    const double margin = regions.CalcWindowMargin(robot, reach, t_k, t_end, &hit);
+    result.margin_min = std::min(result.margin_min, margin);
+    if (!(margin >= 0.0)) {  // NaN fails too
+      result.pass = false;
+      result.k_fail = k;
+      result.t_c = k * dt;
+      result.t_window_begin = t_k;
+      result.t_window_end = t_end;
+      result.hit = hit;
+      return result;
+    }
+  }
+  return result;
+}
+
+PredictionSpeedScale CalcPredictionSpeedScale(const PlanPreview& plan, double t_now,
+                                              const RegionTimeline& regions,
+                                              const PlanCheckOptions& options) {
+  PredictionSpeedScale scale;
+  double failed = -1.0;  // the smallest candidate that failed so far
+  for (size_t i = 0; i < kPredictionSpeedCandidates.size(); ++i) {
+    const double alpha = kPredictionSpeedCandidates[i];
+    const PlanCheckResult r = CheckRetimedPlan(plan, alpha, t_now, regions, options);
+    ++scale.candidates_checked;
+    if (i == 0) scale.full = r;
+    scale.slowest = r;
+    if (r.pass) {
+      scale.alpha_pred = alpha;
+      break;
+    }
+    failed = alpha;
+  }
+  if (scale.alpha_pred <= 0.0 || failed < 0.0) return scale;
+  // Refine between the passing candidate and the failing one above it: a conflict at the
+  // horizon's edge then costs a few percent of speed, not a whole candidate step, which the
+  // slow increase limit (4.3) would take seconds to win back.
+  double lo = scale.alpha_pred, hi = failed;
+  for (int i = 0; i < options.refine_steps; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    ++scale.candidates_checked;
+    (CheckRetimedPlan(plan, mid, t_now, regions, options).pass ? lo : hi) = mid;
+  }
+  scale.alpha_pred = lo;
+  return scale;
+}
+
+}  // namespace foresight::sim

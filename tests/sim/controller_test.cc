@@ -1,0 +1,609 @@
+// Tests src/sim/controller.cc: the `none` and `reactive` controllers on a cell of several robot
+// and human capsules, the predictive modes on the real Panda plan (our FK) with scripted
+// regions (slowing for a region that will block the path, not for one beside it, the state
+// machine, the guard, reroutes), the fallbacks for a stale, missing or failed forecast, and the
+// fail-safe wrapper (exceptions and NaN become CONTROLLER_FAULT stops).
+#include "foresight/sim/controller.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <optional>
+#include <stdexcept>
+
+#include "foresight/sim/plan_check.h"
+#include "foresight/sim/robot_plan.h"
+
+namespace foresight::sim {
+namespace {
+
+using Eigen::Vector3d;
+using ::testing::HasSubstr;
+
+TEST(ControllerEnumTest, NamesRoundTrip) {
+  for (auto mode :
+       {ControllerMode::kNone, ControllerMode::kReactive, ControllerMode::kConstantVelocity,
+        ControllerMode::kGp, ControllerMode::kOracle}) {
+    ControllerMode back{};
+    ASSERT_TRUE(StringToControllerMode(ControllerModeToString(mode), &back));
+    EXPECT_EQ(back, mode);
+  }
+  EXPECT_STREQ(ControllerModeToString(ControllerMode::kConstantVelocity), "constant_velocity");
+  EXPECT_TRUE(IsPredictiveMode(ControllerMode::kGp));
+  EXPECT_FALSE(IsPredictiveMode(ControllerMode::kReactive));
+  for (auto state :
+       {ControllerState::kNominal, ControllerState::kScaled, ControllerState::kRerouting,
+        ControllerState::kProtectiveStop, ControllerState::kHold}) {
+    ControllerState back{};
+    ASSERT_TRUE(StringToControllerState(ControllerStateToString(state), &back));
+    EXPECT_EQ(back, state);
+  }
+  EXPECT_STREQ(StopCauseToString(StopCause::kControllerFault), "CONTROLLER_FAULT");
+  EXPECT_STREQ(StopCauseToString(StopCause::kContact), "CONTACT");
+}
+
+TEST(ControllerOptionsTest, PredictiveOptionsNameTheField) {
+  ControllerOptions options;
+  std::string error;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.predictive.check_horizon = 3.0;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_EQ(error, "PredictiveOptions::check_horizon = 3; must be in (0, 2]");
+  options = ControllerOptions{};
+  options.predictive.reroute_max_candidates = 4;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("reroute_max_candidates"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// none and reactive on a cell of three robot and three human capsules. The binding pair is the
+// moving arm (robot 0) and the person's hand (human 0); robot 1 is static and nearer the hand
+// (the closest pair, whose alpha would be 1), robot 2 moves away, humans 1 and 2 are farther.
+struct Cell {
+  std::vector<Capsule> robot{{Vector3d(0, 0, 0), Vector3d(0, 0, 1), 0.05},
+                             {Vector3d(0.15, 0, 0.4), Vector3d(0.15, 0, 0.6), 0.05},
+                             {Vector3d(-0.5, 0, 0), Vector3d(-0.5, 0, 1), 0.05}};
+  std::vector<CapsuleVelocity> nominal{{Vector3d(1, 0, 0), Vector3d(1, 0, 0)},
+                                       {Vector3d::Zero(), Vector3d::Zero()},
+                                       {Vector3d(-1, 0, 0), Vector3d(-1, 0, 0)}};
+  std::vector<Capsule> human{{Vector3d(1, 0, 0.5), Vector3d(1, 0, 0.5), 0.1},
+                             {Vector3d(0, 3, 0.5), Vector3d(0, 3, 0.5), 0.1},
+                             {Vector3d(1.3, 0, 0), Vector3d(1.3, 0, 1.2), 0.22}};
+  void PlaceHand(double x) {
+    human[0].p0 = human[0].p1 = Vector3d(x, 0, 0.5);
+    human[2].p0 = Vector3d(x + 0.3, 0, 0);
+    human[2].p1 = Vector3d(x + 0.3, 0, 1.2);
+  }
+};
+
+ControllerInput MakeInput(const Cell& cell, double t, double dt, double alpha) {
+  ControllerInput input;
+  input.t = t;
+  input.dt = dt;
+  input.robot.capsules = cell.robot;
+  input.robot.nominal_velocity = cell.nominal;
+  for (const CapsuleVelocity& v : cell.nominal) {
+    input.robot.velocity.push_back({alpha * v.v0, alpha * v.v1});
+  }
+  input.robot.alpha = alpha;
+  input.robot.max_alpha_decrease_rate = 10.0;
+  input.human.t_observed = t;
+  input.human.current = cell.human;
+  return input;
+}
+
+TEST(ControllerTest, NoneKeepsFullSpeedButReportsViolations) {
+  ControllerOptions options;
+  options.mode = ControllerMode::kNone;
+  auto controller = MakeSafetyController(options);
+  EXPECT_EQ(controller->mode(), ControllerMode::kNone);
+  Cell cell;
+  cell.PlaceHand(0.3);  // the arm's d = 0.15
+  const ControllerOutput out = controller->Update(MakeInput(cell, 0.0, 0.01, 1.0));
+  EXPECT_EQ(out.alpha, 1.0);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+  EXPECT_TRUE(out.ssm.violation);
+  EXPECT_EQ(out.alpha_now, 0.0);
+  EXPECT_TRUE(controller->stop_events().empty());
+}
+
+TEST(ControllerTest, RejectsInvalidOptionsAndInput) {
+  ControllerOptions options;
+  options.ssm.reaction_time = -1.0;
+  EXPECT_THROW(MakeSafetyController(options), std::invalid_argument);
+  auto controller = MakeSafetyController(ControllerOptions{});
+  Cell cell;
+  EXPECT_THROW(controller->Update(MakeInput(cell, 0.0, 0.0, 1.0)), std::invalid_argument);
+}
+
+TEST(ControllerTest, ReactiveScalesStopsHoldsAndResumes) {
+  const ControllerOptions options;  // rule iso13855, linear law
+  auto controller = MakeSafetyController(options);
+  Cell cell;
+  constexpr double kDt = 0.01;
+  double t = 0.0;
+  double alpha = 1.0;
+  auto step = [&](double hand_x) {
+    cell.PlaceHand(hand_x);
+    const ControllerOutput out = controller->Update(MakeInput(cell, t, kDt, alpha));
+    alpha = out.alpha;
+    t += kDt;
+    return out;
+  };
+  ControllerOutput out = step(3.0);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+  EXPECT_EQ(out.alpha, 1.0);
+  // The hand comes in at 0.5 m/s to the arm's d = 0.775 (x = 0.925): the robot slows down
+  // without ever violating SSM, since alpha is chosen for the separation one step later.
+  double x = 3.0;
+  while (x > 0.925 + 1e-9) {
+    x = std::max(0.925, x - 0.5 * kDt);
+    out = step(x);
+    ASSERT_FALSE(out.ssm.violation) << "x = " << x;
+    ASSERT_FALSE(out.stop_triggered) << "x = " << x;
+  }
+  for (int i = 0; i < 10; ++i) out = step(0.925);
+  EXPECT_EQ(out.state, ControllerState::kScaled);
+  // alpha_now of the moving arm (not of the closer static capsule): d = 0.775 less
+  // (2.0 + 1.0) m/s * 0.01 s of closing, rule iso13855.
+  const double expected_alpha = CalcCurrentSpeedScale(0.775 - 0.03, 1.0, options.ssm);
+  EXPECT_NEAR(out.alpha_now, expected_alpha, 1e-12);
+  EXPECT_NEAR(out.alpha, expected_alpha, 1e-12);
+  EXPECT_GT(expected_alpha, 0.3);
+  EXPECT_LT(expected_alpha, 0.6);
+  EXPECT_NEAR(out.ssm.min_separation, 0.625, 1e-12);  // the static capsule is the closest
+  // The hand comes within S_p(0) = 0.34 m of the arm: stop, brake at 10/s, hold.
+  const double alpha_trigger = out.alpha;
+  out = step(0.4);  // arm d = 0.25, static capsule d = 0.1
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(out.state, ControllerState::kProtectiveStop);
+  EXPECT_NEAR(out.alpha, alpha_trigger - 0.1, 1e-12);
+  const double t_trigger = t - kDt;
+  const int braking_steps = static_cast<int>(std::ceil(alpha_trigger / 0.1 - 1e-9));
+  for (int i = 1; i < braking_steps; ++i) {
+    out = step(0.4);
+    EXPECT_EQ(out.state,
+              i + 1 == braking_steps ? ControllerState::kHold : ControllerState::kProtectiveStop);
+  }
+  EXPECT_EQ(out.state, ControllerState::kHold);
+  EXPECT_EQ(out.alpha, 0.0);
+  ASSERT_EQ(controller->stop_events().size(), 1u);
+  const StopEvent& event = controller->stop_events()[0];
+  EXPECT_EQ(event.cause, StopCause::kCurrentViolation);
+  EXPECT_NEAR(event.t_trigger, t_trigger, 1e-12);
+  EXPECT_NEAR(event.separation, 0.1, 1e-12);
+  ASSERT_TRUE(event.t_standstill.has_value());
+  EXPECT_NEAR(*event.t_standstill, t_trigger + (braking_steps - 1) * kDt, 1e-9);
+  EXPECT_FALSE(event.stop_model_exceeded);
+  double braking_distance = 0.0;
+  for (int i = 0; i < braking_steps; ++i) braking_distance += (alpha_trigger - 0.1 * i) * kDt;
+  EXPECT_NEAR(event.braking_distance, braking_distance, 1e-12);
+  EXPECT_NEAR(event.robot_speed, alpha_trigger, 1e-12);
+  for (int i = 0; i < 50; ++i) out = step(0.4);
+  EXPECT_EQ(out.state, ControllerState::kHold);
+  // Far away the resume condition d >= S_p(0.3 v_nom) + 0.05 holds: released once it has held
+  // for 0.3 s (30 steps), then alpha ramps up at 0.5/s.
+  int steps_to_resume = 0;
+  do {
+    out = step(3.0);
+    ++steps_to_resume;
+  } while (!out.resumed && steps_to_resume < 100);
+  EXPECT_EQ(steps_to_resume, 30);
+  EXPECT_EQ(out.state, ControllerState::kScaled);
+  EXPECT_NEAR(out.alpha, 0.005, 1e-12);
+  ASSERT_TRUE(controller->stop_events()[0].t_resume.has_value());
+  for (int i = 0; i < 199; ++i) out = step(3.0);
+  EXPECT_NEAR(out.alpha, 1.0, 1e-9);
+  EXPECT_EQ(out.state, ControllerState::kNominal);
+}
+
+TEST(ControllerTest, ReactiveStopsOnContact) {
+  auto controller = MakeSafetyController(ControllerOptions{});
+  Cell cell;
+  cell.PlaceHand(3.0);
+  ControllerInput input = MakeInput(cell, 0.0, 0.01, 1.0);
+  input.robot.human_contact = true;
+  const ControllerOutput out = controller->Update(input);
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(controller->stop_events().back().cause, StopCause::kContact);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The fail-safe wrapper.
+
+// A controller that throws (or returns NaN) while `fail` is set, and runs at full speed
+// otherwise.
+class FlakyController final : public SafetyController {
+ public:
+  bool fail = false;
+  bool nan = false;
+  ControllerOutput Update(const ControllerInput&) override {
+    if (fail) throw std::runtime_error("flaky: singular matrix");
+    ControllerOutput out;
+    if (nan) out.alpha = std::nan("");
+    return out;
+  }
+  ControllerState state() const override { return ControllerState::kNominal; }
+  ControllerMode mode() const override { return ControllerMode::kGp; }
+  const std::vector<StopEvent>& stop_events() const override { return events_; }
+  const std::vector<RerouteAttempt>& reroute_attempts() const override { return reroutes_; }
+
+ private:
+  std::vector<StopEvent> events_;
+  std::vector<RerouteAttempt> reroutes_;
+};
+
+TEST(FailSafeControllerTest, ExceptionsAndNanBecomeAProtectiveStopThatEndsAfterRecovery) {
+  auto flaky = std::make_unique<FlakyController>();
+  FlakyController* inner = flaky.get();
+  const SsmOptions ssm;
+  auto controller = MakeFailSafeController(std::move(flaky), ssm);
+  Cell cell;
+  cell.PlaceHand(3.0);
+  double t = 0.0, alpha = 1.0;
+  auto step = [&] {
+    const ControllerOutput out = controller->Update(MakeInput(cell, t, 0.01, alpha));
+    alpha = out.alpha;
+    t += 0.01;
+    return out;
+  };
+  EXPECT_EQ(step().alpha, 1.0);
+  inner->fail = true;
+  ControllerOutput out = step();
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(out.state, ControllerState::kProtectiveStop);
+  EXPECT_NEAR(out.alpha, 0.9, 1e-12);  // braking at the stop model's 10/s
+  EXPECT_THAT(out.fallback_reason, HasSubstr("singular matrix"));
+  ASSERT_EQ(controller->stop_events().size(), 1u);
+  EXPECT_EQ(controller->stop_events()[0].cause, StopCause::kControllerFault);
+  EXPECT_THAT(controller->stop_events()[0].detail, HasSubstr("singular matrix"));
+  EXPECT_TRUE(std::isfinite(out.ssm.min_separation));  // the metrics still get the ISO check
+  for (int i = 0; i < 20; ++i) out = step();
+  EXPECT_EQ(out.state, ControllerState::kHold);
+  EXPECT_EQ(out.alpha, 0.0);
+  // Recovered, but held until it has answered normally for resume_delay (0.3 s).
+  inner->fail = false;
+  int steps = 0;
+  do {
+    out = step();
+    ++steps;
+  } while (!out.resumed && steps < 100);
+  EXPECT_EQ(steps, 30);
+  EXPECT_TRUE(controller->stop_events()[0].t_resume.has_value());
+  // A NaN alpha is a fault too.
+  inner->nan = true;
+  out = step();
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_THAT(out.fallback_reason, HasSubstr("non-finite alpha"));
+  EXPECT_EQ(controller->stop_events().size(), 2u);
+  EXPECT_TRUE(std::isfinite(out.alpha));
+}
+
+TEST(FailSafeControllerTest, NanInTheInputStopsEveryMode) {
+  for (auto mode : {ControllerMode::kNone, ControllerMode::kReactive, ControllerMode::kGp}) {
+    ControllerOptions options;
+    options.mode = mode;
+    auto controller = MakeSafetyController(options);
+    Cell cell;
+    cell.PlaceHand(3.0);
+    ControllerInput input = MakeInput(cell, 0.0, 0.01, 1.0);
+    input.robot.capsules[1].p0.x() = std::nan("");
+    const ControllerOutput out = controller->Update(input);
+    EXPECT_TRUE(out.stop_triggered) << ControllerModeToString(mode);
+    EXPECT_LT(out.alpha, 1.0);
+    ASSERT_EQ(controller->stop_events().size(), 1u);
+    EXPECT_EQ(controller->stop_events()[0].cause, StopCause::kControllerFault);
+    EXPECT_THAT(controller->stop_events()[0].detail, HasSubstr("non-finite"));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The predictive modes on the Panda's real plan (our FK), with scripted regions.
+
+const Eigen::Isometry3d kX_WR(Eigen::Translation3d(0.0, 0.0, 0.75));
+
+// A pick-and-place between two TCP points (IK on our FK), starting at the first.
+struct PandaTask {
+  RobotCapsuleModel model{kX_WR};
+  Trajectory trajectory;
+  static Trajectory MakeTrajectory(const RobotCapsuleModel& model) {
+    const auto q_a = SolveTcpIkOwnFk(model, Vector3d(0.45, 0.25, 0.85), Panda().q_ready);
+    const auto q_b = SolveTcpIkOwnFk(model, Vector3d(0.45, -0.25, 0.85), *q_a);
+    EXPECT_TRUE(q_a && q_b);
+    std::vector<Eigen::VectorXd> waypoints = {*q_a, *q_b};
+    TrajectoryOptions options = TrajectoryOptions::ForPanda(0.5);
+    options.dwell_time = 0.2;
+    return Trajectory(*q_a, waypoints, options);
+  }
+  PandaTask() : trajectory(MakeTrajectory(model)) {}
+};
+
+// The robot part of the controller input from the plan's current state.
+RobotSafetyInput RobotInput(const PlanPreview& plan) {
+  const Trajectory& trajectory = plan.trajectory();
+  RobotSafetyInput robot;
+  const double s = trajectory.path_time();
+  const double h = 1e-5;
+  std::vector<Capsule> ahead;
+  plan.CalcCapsules(s, &robot.capsules);
+  plan.CalcCapsules(s + h, &ahead);
+  for (size_t i = 0; i < ahead.size(); ++i) {
+    const CapsuleVelocity nominal{(ahead[i].p0 - robot.capsules[i].p0) / h,
+                                  (ahead[i].p1 - robot.capsules[i].p1) / h};
+    robot.nominal_velocity.push_back(nominal);
+    robot.velocity.push_back(
+        {trajectory.path_speed() * nominal.v0, trajectory.path_speed() * nominal.v1});
+  }
+  robot.alpha = trajectory.path_speed();
+  robot.max_alpha_decrease_rate = trajectory.CalcMaxSpeedScaleDecreaseRate();
+  robot.plan = &plan;
+  return robot;
+}
+
+// 14 part capsules, all far from the robot, except that `blocker` (if set) replaces the right
+// hand.
+std::vector<Capsule> Parts(const std::optional<Capsule>& blocker = std::nullopt) {
+  std::vector<Capsule> parts(kNumHumanParts, Capsule{Vector3d(3, 3, 1), Vector3d(3, 3, 1.2), 0.1});
+  if (blocker) parts[static_cast<int>(HumanPart::kRightHand)] = *blocker;
+  return parts;
+}
+
+// A scripted forecast: the hand is at `where(t)` (nullopt: far away), known exactly (the
+// oracle's zero-width regions plus Z_d).
+using Script = std::function<std::optional<Vector3d>(double t)>;
+HumanOccupancy ScriptedOccupancy(const Script& where, double t, double radius = 0.1) {
+  HumanOccupancy human;
+  human.t_observed = t;
+  auto parts_at = [&](double time, double extra) {
+    const std::optional<Vector3d> p = where(time);
+    return p ? Parts(Capsule{*p, *p, radius + extra}) : Parts();
+  };
+  human.current = parts_at(t, 0.0);
+  for (int k = 1; k <= 50; ++k) human.predicted.push_back(parts_at(t + 0.04 * k, 0.02));
+  return human;
+}
+
+struct ClosedLoopResult {
+  double path_time = 0.0;
+  double alpha_min = 1.0;
+  double t_first_slowdown = std::numeric_limits<double>::infinity();
+  double min_distance_to_hand = std::numeric_limits<double>::infinity();
+  std::vector<ControllerState> states;
+  int cycles = 0;
+  std::vector<StopEvent> stops;
+  std::vector<RerouteAttempt> reroutes;
+};
+
+// Runs the controller against the plan kinematically (the trajectory follows alpha exactly).
+ClosedLoopResult RunClosedLoop(ControllerOptions options, const Script& where, double duration,
+                               double dt = 0.01) {
+  PandaTask task;
+  auto controller = MakeSafetyController(options);
+  ClosedLoopResult result;
+  for (int step = 0; step * dt < duration - 1e-9; ++step) {
+    const double t = step * dt;
+    const PlanPreview plan(task.trajectory, task.model);
+    ControllerInput input;
+    input.t = t;
+    input.dt = dt;
+    input.robot = RobotInput(plan);
+    input.human = ScriptedOccupancy(where, t);
+    const ControllerOutput out = controller->Update(input);
+    if (out.reroute) task.trajectory.ReplaceCurrentSegment(*out.reroute);
+    const double alpha = task.trajectory.Advance(out.alpha, dt);
+    result.alpha_min = std::min(result.alpha_min, alpha);
+    if (alpha < 1.0 && !std::isfinite(result.t_first_slowdown)) result.t_first_slowdown = t;
+    result.states.push_back(out.state);
+    if (const auto p = where(t)) {
+      const std::vector<Capsule> hand = {Capsule{*p, *p, 0.1}};
+      std::vector<Capsule> robot;
+      plan.CalcCapsules(task.trajectory.path_time(), &robot);
+      result.min_distance_to_hand =
+          std::min(result.min_distance_to_hand, CalcMinSeparation(robot, hand).min_separation);
+    }
+  }
+  result.path_time = task.trajectory.path_time();
+  result.cycles = task.trajectory.cycles_completed();
+  result.stops = controller->stop_events();
+  result.reroutes = controller->reroute_attempts();
+  return result;
+}
+
+ControllerOptions Predictive(bool reroute = false) {
+  ControllerOptions options;
+  options.mode = ControllerMode::kOracle;
+  options.predictive.reroute = reroute;
+  return options;
+}
+
+// The TCP of the plan at path time s (where the nominal robot will be at time s).
+Vector3d PlannedTcp(double s) {
+  PandaTask task;
+  return task.model.CalcTcpPosition(task.trajectory.CalcPosition(s));
+}
+
+TEST(PredictiveControllerTest, NobodyNearMeansFullSpeed) {
+  const ClosedLoopResult r = RunClosedLoop(
+      Predictive(), [](double) { return std::nullopt; }, 3.0);
+  EXPECT_EQ(r.alpha_min, 1.0);
+  EXPECT_NEAR(r.path_time, 3.0, 1e-9);
+  EXPECT_TRUE(r.stops.empty());
+}
+
+// A hand that will be on the path from t = 1 s (where the nominal plan passes at 1.2 s): the
+// forecast shows it coming, so the robot slows before t = 1 s and never touches it. The same
+// hand 0.75 m beside the path (on the person's side of the table) changes nothing.
+TEST(PredictiveControllerTest, SlowsOrStopsInTimeForARegionOnThePathNotBesideIt) {
+  const Vector3d on_path = PlannedTcp(1.2);
+  const Script blocking = [&](double t) -> std::optional<Vector3d> {
+    if (t < 1.0) return std::nullopt;
+    return on_path;
+  };
+  const ClosedLoopResult r = RunClosedLoop(Predictive(), blocking, 3.0);
+  EXPECT_LT(r.t_first_slowdown, 1.0);  // anticipated
+  EXPECT_GT(r.min_distance_to_hand, 0.0);
+  EXPECT_LT(r.path_time, 1.2);  // it never got where the hand is
+  ASSERT_FALSE(r.stops.empty());
+  EXPECT_EQ(r.stops[0].cause, StopCause::kPredictedNoAlternative);
+
+  const Vector3d beside = on_path + Vector3d(0.75, 0.0, 0.0);
+  const ClosedLoopResult b = RunClosedLoop(
+      Predictive(),
+      [&](double t) -> std::optional<Vector3d> {
+        if (t < 1.0) return std::nullopt;
+        return beside;
+      },
+      3.0);
+  EXPECT_EQ(b.alpha_min, 1.0);
+  EXPECT_TRUE(b.stops.empty());
+}
+
+// SCALED -> PROTECTIVE_STOP -> HOLD while the hand blocks the path, released within 0.3 s of
+// a clear check after it has gone (hysteresis), ramping back to NOMINAL. Every stop has the
+// cause PREDICTED_NO_ALTERNATIVE (the guard never fires: the robot stops before the hand). The
+// forecast shows the hand leaving at 2.5 s, so the robot may start creeping toward its place
+// before then (and stop once more if it would arrive too early: the slowest candidate is 0.15).
+TEST(PredictiveControllerTest, StateMachineOnAScriptedVisit) {
+  const Vector3d on_path = PlannedTcp(1.2);
+  const Script visit = [&](double t) -> std::optional<Vector3d> {
+    if (t < 0.8 || t >= 2.5) return std::nullopt;
+    return on_path;
+  };
+  const ClosedLoopResult r = RunClosedLoop(Predictive(), visit, 6.0);
+  auto first = [&](ControllerState s) {
+    return std::find(r.states.begin(), r.states.end(), s) - r.states.begin();
+  };
+  const auto scaled = first(ControllerState::kScaled);
+  const auto stop = first(ControllerState::kProtectiveStop);
+  const auto hold = first(ControllerState::kHold);
+  ASSERT_LT(hold, static_cast<long>(r.states.size()));
+  EXPECT_LT(scaled, stop);
+  EXPECT_LT(stop, hold);
+  ASSERT_GE(r.stops.size(), 1u);
+  ASSERT_LE(r.stops.size(), 2u);
+  for (const StopEvent& e : r.stops) {
+    EXPECT_EQ(e.cause, StopCause::kPredictedNoAlternative);
+    ASSERT_TRUE(e.t_resume.has_value());
+    EXPECT_GE(*e.t_resume - *e.t_standstill, 0.3 - 1e-9);  // the resume delay
+  }
+  EXPECT_LT(*r.stops.back().t_resume, 2.5 + 0.4);
+  EXPECT_EQ(r.states.back(), ControllerState::kNominal);
+  EXPECT_GT(r.min_distance_to_hand, 0.0);
+}
+
+// A person standing 0.4 m from the path: ISO's worst-case 2 m/s keeps the reactive robot
+// almost still, while the predictive guard (v_h = 0) plus an accurate forecast lets it work.
+TEST(PredictiveControllerTest, ForecastLetsTheRobotWorkBesideAStandingPerson) {
+  const Vector3d near_path = PlannedTcp(0.8) + Vector3d(0.4, 0.0, 0.1);
+  const Script standing = [&](double) -> std::optional<Vector3d> { return near_path; };
+  ControllerOptions reactive;
+  const ClosedLoopResult iso = RunClosedLoop(reactive, standing, 4.0);
+  const ClosedLoopResult pred = RunClosedLoop(Predictive(), standing, 4.0);
+  EXPECT_GT(pred.path_time, iso.path_time + 0.5);
+  EXPECT_GT(pred.min_distance_to_hand, 0.0);
+}
+
+TEST(PredictiveControllerTest, StaleOrMissingForecastFallsBackToTheReactiveLaw) {
+  PandaTask task;
+  const PlanPreview plan(task.trajectory, task.model);
+  const Vector3d near = PlannedTcp(0.0) + Vector3d(0.0, 0.0, 0.3);
+  for (const bool missing : {false, true}) {
+    auto gp = MakeSafetyController(Predictive());
+    auto reactive = MakeSafetyController(ControllerOptions{});
+    ControllerInput input;
+    input.t = 1.0;
+    input.dt = 0.01;
+    input.robot = RobotInput(plan);
+    input.human = ScriptedOccupancy([&](double) { return near; }, 1.0);
+    if (missing) {
+      input.human.predicted.clear();
+    } else {
+      input.human.t_observed = 1.0 - 0.2;  // 5 frames old
+    }
+    const ControllerOutput out = gp->Update(input);
+    const ControllerOutput iso = reactive->Update(input);
+    EXPECT_TRUE(out.fallback);
+    EXPECT_EQ(out.fallback_reason, missing ? "missing" : "stale");
+    EXPECT_EQ(out.alpha, iso.alpha);
+    EXPECT_EQ(out.alpha_now, iso.alpha_now);
+    // Near the person, ISO stops: never treated as "no human".
+    EXPECT_TRUE(out.stop_triggered);
+    ASSERT_EQ(gp->stop_events().size(), 1u);
+    EXPECT_EQ(gp->stop_events()[0].cause, StopCause::kPredictionStale);
+  }
+}
+
+TEST(PredictiveControllerTest, FailedOrNanForecastStops) {
+  PandaTask task;
+  const PlanPreview plan(task.trajectory, task.model);
+  for (const bool nan : {false, true}) {
+    auto gp = MakeSafetyController(Predictive());
+    ControllerInput input;
+    input.t = 0.0;
+    input.dt = 0.01;
+    input.robot = RobotInput(plan);
+    input.human = ScriptedOccupancy([](double) { return std::nullopt; }, 0.0);
+    if (nan) {
+      input.human.predicted[10][3].radius = std::nan("");
+    } else {
+      input.human.forecast_failed = true;
+      input.human.forecast_error = "Cholesky failed";
+    }
+    const ControllerOutput out = gp->Update(input);
+    EXPECT_TRUE(out.stop_triggered);
+    EXPECT_TRUE(out.fallback);
+    ASSERT_EQ(gp->stop_events().size(), 1u);
+    EXPECT_EQ(gp->stop_events()[0].cause, StopCause::kPredictionStale);
+    EXPECT_THAT(gp->stop_events()[0].detail,
+                HasSubstr(nan ? "non-finite predicted region" : "Cholesky failed"));
+  }
+}
+
+TEST(PredictiveControllerTest, NeedsThePlan) {
+  auto gp = MakeSafetyController(Predictive());
+  Cell cell;
+  ControllerInput input = MakeInput(cell, 0.0, 0.01, 1.0);
+  input.human.current = Parts();
+  input.human.predicted.assign(50, Parts());
+  const ControllerOutput out = gp->Update(input);  // a fault, not a crash
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_THAT(gp->stop_events()[0].detail, HasSubstr("needs the robot's plan"));
+}
+
+// A hand just below the straight path between the waypoints, there for good: waiting never
+// ends, so the controller tries detours (at most 3 per conflict, at most one accepted per
+// second, none toward the hand), accepts one, and goes on working without touching it.
+TEST(PredictiveControllerTest, ReroutesAroundABlockedPath) {
+  const Vector3d below = PlannedTcp(0.75) + Vector3d(0.0, 0.0, -0.02);
+  const Script blocking = [&](double t) -> std::optional<Vector3d> {
+    if (t < 0.3) return std::nullopt;
+    return below;
+  };
+  const ClosedLoopResult without = RunClosedLoop(Predictive(false), blocking, 6.0);
+  const ClosedLoopResult with = RunClosedLoop(Predictive(true), blocking, 6.0);
+  ASSERT_FALSE(with.reroutes.empty());
+  int accepted = 0;
+  double last_accept = -1e9;
+  for (const RerouteAttempt& a : with.reroutes) {
+    EXPECT_THAT(
+        std::vector<std::string>({"accepted", "ik_failed", "joint_limits", "static_obstacle",
+                                  "toward_person", "conflict", "no_gain"}),
+        ::testing::Contains(a.outcome));
+    if (a.accepted) {
+      ++accepted;
+      EXPECT_GE(a.t - last_accept, 1.0 - 1e-9);
+      last_accept = a.t;
+      EXPECT_GE(a.alpha, 0.6);
+      EXPECT_LE(a.t_finish, 0.9 * a.t_finish_wait + 1e-9);
+    }
+  }
+  EXPECT_GE(accepted, 1);
+  EXPECT_GT(with.path_time, without.path_time);
+  EXPECT_GT(with.min_distance_to_hand, 0.0);
+}
+
+}  // namespace
+}  // namespace foresight::sim
