@@ -375,17 +375,22 @@ class PredictiveController final : public SafetyController {
       out.regions_used = regions.WindowRegions(scale.full.t_window_begin, scale.full.t_window_end);
     }
 
-    // Reroute (5): after alpha_pred has stayed low for reroute_delay.
-    low_pred_time_ = out.alpha_pred < p.reroute_alpha ? low_pred_time_ + input.dt : 0.0;
+    const bool iso = p.iso_floor;
+    const double alpha_current = iso ? out.alpha_now : out.alpha_guard;
+
+    // Reroute (5): after the command min(alpha_guard, alpha_pred) has stayed below
+    // reroute_alpha for reroute_delay. (Safety.md names alpha_pred; with a short check horizon
+    // the plan check sees a blocked path only shortly before it, while the guard already holds
+    // the robot back: what matters is that the robot is held, whichever term holds it.)
+    const double alpha_held = std::min(alpha_current, out.alpha_pred);
+    low_pred_time_ = alpha_held < p.reroute_alpha ? low_pred_time_ + input.dt : 0.0;
     if (low_pred_time_ == 0.0) conflict_candidates_ = 0;
     if (p.reroute && low_pred_time_ >= p.reroute_delay - kTimeSlack &&
         conflict_candidates_ < p.reroute_max_candidates &&
         input.t - last_reroute_ >= p.reroute_min_interval - kTimeSlack) {
-      TryReroute(input, plan, regions, scale, &out);
+      TryReroute(input, plan, regions, scale, guard, alpha_held, &out);
     }
 
-    const bool iso = p.iso_floor;
-    const double alpha_current = iso ? out.alpha_now : out.alpha_guard;
     const bool violation = iso ? out.ssm.violation : guard.violation;
     const double clearance = iso ? out.ssm.resume_clearance : guard.resume_clearance;
     const bool contact = input.robot.human_contact;
@@ -428,7 +433,7 @@ class PredictiveController final : public SafetyController {
   // the goal at least reroute_min_gain sooner than waiting and then continuing.
   void TryReroute(const ControllerInput& input, const PlanPreview& plan,
                   const RegionTimeline& regions, const PredictionSpeedScale& scale,
-                  ControllerOutput* out) {
+                  const SsmAssessment& guard, double alpha_held, ControllerOutput* out) {
     const PredictiveOptions& p = options_.predictive;
     const Trajectory& trajectory = plan.trajectory();
     const int goal = trajectory.current_goal();
@@ -440,9 +445,10 @@ class PredictiveController final : public SafetyController {
     const Eigen::Vector3d p_goal = model.CalcTcpPosition(q_goal);
     const Eigen::Vector3d mid = 0.5 * (p_now + p_goal);
     // The conflicting region's closest axis point to the midpoint ("the person").
+    // The person: the conflicting region of the plan check, else the guard's closest part.
     const PlanCheckResult& conflict = scale.full.pass ? scale.slowest : scale.full;
-    Eigen::Vector3d person = mid;
-    if (conflict.hit.step >= 0 && conflict.hit.part >= 0) {
+    Eigen::Vector3d person = guard.human_index >= 0 ? guard.p_W_human : mid;
+    if (!conflict.pass && conflict.hit.step >= 0 && conflict.hit.part >= 0) {
       const Capsule& c = regions.step(conflict.hit.step)[conflict.hit.part];
       person = CalcSegmentClosestPoints(c.p0, c.p1, mid, mid).p_a;
     }
@@ -459,8 +465,8 @@ class PredictiveController final : public SafetyController {
          {"lift_shift", mid + lift + p.reroute_shift * side}}};
 
     const double path_to_goal = PathTimeToGoal(trajectory);
-    const double t_wait = out->alpha_pred > 0.0
-                              ? path_to_goal / out->alpha_pred
+    const double t_wait = alpha_held > 0.0
+                              ? path_to_goal / alpha_held
                               // Waiting: the conflict is taken to last the checked horizon.
                               : p.check_horizon + path_to_goal;
     for (const auto& [kind, via] : candidates) {

@@ -29,6 +29,7 @@ PlanCheckOptions PlanCheckOptions::From(const SsmOptions& ssm,
   o.human_uncertainty = ssm.human_uncertainty;
   o.human_speed = MaxHumanSpeed(ssm);
   o.check_horizon = predictive.check_horizon;
+  o.hold_time = ssm.resume_delay;
   return o;
 }
 
@@ -108,8 +109,10 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
   double best = kInfinity;
   WindowHit best_hit;
   for (size_t i = 0; i < robot.size(); ++i) {
+    // The link's speed: its faster end point bounds every point of the segment. (The
+    // directed speed at the closest point is not a bound: another point of a turning link,
+    // or another link, can close in faster; a closed-loop test touched the person with it.)
     const CapsuleVelocity& v = reach.velocity[i];
-    // The full speed bounds every directed speed of the capsule's points.
     const double reach_max = std::max(v.v0.norm(), v.v1.norm()) * reach.time + reach.margin;
     for (int p = 0; p < kNumHumanParts; ++p) {
       const double m_bound = CalcCapsuleDistance(robot[i], bounds[p]).distance - reach_max;
@@ -122,11 +125,7 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
       for (int j = j_a; j <= j_b; ++j) {
         Capsule c = steps_[j][p];
         if (j == last) c.radius += growth;
-        const CapsuleDistance d = CalcCapsuleDistance(robot[i], c);
-        const Eigen::Vector3d n = UnitVectorOrZero(d.p_a, d.p_b);
-        const Eigen::Vector3d v_point = v.At(d.s);
-        const double v_dir = n.isZero() ? v_point.norm() : CalcDirectedSpeed(v_point, n);
-        const double m = d.distance - v_dir * reach.time - reach.margin;
+        const double m = CalcCapsuleDistance(robot[i], c).distance - reach_max;
         if (m < best) {
           best = m;
           best_hit = WindowHit{j, p, static_cast<int>(i)};
@@ -176,7 +175,7 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
     t_s = std::max(t_s, plan.CalcStopTime(s_end, alpha));
     const RegionTimeline::StopReach reach{velocity, t_r + 0.5 * t_s, options.robot_uncertainty};
     const double t_k = t_now + k * dt;
-    const double t_end = t_k + t_r + t_s;
+    const double t_end = t_k + t_r + t_s + options.hold_time;
     plan.CalcCapsules(s, &robot);
     WindowHit hit;
     const double margin = regions.CalcWindowMargin(robot, reach, t_k, t_end, &hit);

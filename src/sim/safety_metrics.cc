@@ -111,11 +111,9 @@ double CalcHindsightMargin(std::span<const Capsule> robot_now,
   for (const std::vector<Capsule>& human : true_window) {
     for (size_t i = 0; i < robot_now.size(); ++i) {
       for (const Capsule& h : human) {
-        const CapsuleDistance d = CalcCapsuleDistance(robot_now[i], h);
-        const Eigen::Vector3d n = UnitVectorOrZero(d.p_a, d.p_b);
-        const Eigen::Vector3d v = velocity[i].At(d.s);
-        const double v_dir = n.isZero() ? v.norm() : CalcDirectedSpeed(v, n);
-        margin = std::min(margin, d.distance - v_dir * reach_time - options.robot_uncertainty);
+        const double v = std::max(velocity[i].v0.norm(), velocity[i].v1.norm());
+        margin = std::min(margin, CalcCapsuleDistance(robot_now[i], h).distance - v * reach_time -
+                                      options.robot_uncertainty);
       }
     }
   }

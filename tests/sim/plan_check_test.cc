@@ -172,7 +172,9 @@ TEST(PlanPreviewTest, PathSpeedBoundsTheCapsuleEndPoints) {
       fastest = std::max({fastest, (b[i].p0 - a[i].p0).norm() / h, (b[i].p1 - a[i].p1).norm() / h});
     }
     EXPECT_NEAR(plan.CalcMaxPointPathSpeed(s), fastest, 1e-3 * std::max(1.0, fastest));
-    if (s > 0.3 && s < 0.7) EXPECT_GT(fastest, 0.05);  // the arm is moving
+    if (s > 0.3 && s < 0.7) {
+      EXPECT_GT(fastest, 0.05);  // the arm is moving
+    }
   }
 }
 

@@ -782,31 +782,33 @@ TEST(SafetySummaryTest, ToJsonHasEveryKeyAndNullsForInfinities) {
 namespace foresight::sim {
 namespace {
 
-// The executed-stop form: directed speed, T_r + T_s / 2 of reach, the minimum over pairs.
-TEST(HindsightExecutedStopTest, DirectedSpeedTimesReachAgainstAHandCalculation) {
+// The executed-stop form: link speed times T_r + T_s / 2 of reach, the minimum over pairs.
+TEST(HindsightExecutedStopTest, LinkSpeedTimesReachAgainstAHandCalculation) {
   const SsmOptions options;  // T_r 0.15, Z_r 0.02
-  // Two robot capsules: one moves toward the person at 1 m/s, one sideways at 3 m/s.
+  // Two robot capsules: one moves at 1 m/s 0.65 m from the hand, one at 3 m/s 0.85 m from it.
   const std::vector<Capsule> robot = {
       {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 0), 0.05},
-      {Eigen::Vector3d(0, 0.6, 0), Eigen::Vector3d(0, 0.6, 0), 0.05}};
+      {Eigen::Vector3d(0, 0.6, 0), Eigen::Vector3d(0.8, 1.0, 0), 0.05}};
   const std::vector<CapsuleVelocity> velocity = {
       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 0, 0)},
-      {Eigen::Vector3d(0, 3, 0), Eigen::Vector3d(0, 3, 0)}};
+      {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 3, 0)}};  // turning: the far end is faster
   std::vector<Capsule> human(kNumHumanParts,
                              Capsule{Eigen::Vector3d(9, 9, 9), Eigen::Vector3d(9, 9, 9), 0.1});
   human[0] = Capsule{Eigen::Vector3d(0.8, 0, 0), Eigen::Vector3d(0.8, 0, 0), 0.1};
   const std::vector<std::vector<Capsule>> window = {human};
-  // Robot 0: d = 0.65, v_dir = 1: 0.65 - (0.15 + 0.1) - 0.02 = 0.38. Robot 1 moves sideways
-  // past the hand (d = 1.0 - 0.15 = 0.85, v_dir = 3 * 0.6 / 1.0 = 1.8 away... toward -y? it moves
-  // +y, away from the hand at y = 0): v_dir = 0, margin 0.85 - 0.02.
-  EXPECT_NEAR(CalcHindsightMargin(robot, velocity, 0.2, window, options), 0.38, 1e-12);
-  // Moving the second capsule toward the hand makes it the binding pair.
-  std::vector<CapsuleVelocity> toward = velocity;
-  toward[1] = {Eigen::Vector3d(0, -3, 0), Eigen::Vector3d(0, -3, 0)};
-  const double d1 = std::hypot(0.8, 0.6) - 0.15;
-  const double v_dir = 3.0 * 0.6 / std::hypot(0.8, 0.6);
-  EXPECT_NEAR(CalcHindsightMargin(robot, toward, 0.2, window, options),
-              std::min(0.38, d1 - v_dir * 0.25 - 0.02), 1e-12);
+  // Robot 0: 0.65 - 1 (0.15 + 0.1) - 0.02 = 0.38. Robot 1: its segment's closest point to the
+  // hand is 0.6 m away (d = 0.45), at 3 m/s: 0.45 - 0.75 - 0.02 = -0.32, the binding pair.
+  const Eigen::Vector3d a(0, 0.6, 0), b(0.8, 1.0, 0);
+  const double d1 =
+      CalcSegmentClosestPoints(a, b, Eigen::Vector3d(0.8, 0, 0), Eigen::Vector3d(0.8, 0, 0))
+          .distance -
+      0.15;
+  EXPECT_NEAR(CalcHindsightMargin(robot, velocity, 0.2, window, options),
+              std::min(0.38, d1 - 3.0 * 0.25 - 0.02), 1e-12);
+  // At rest only Z_r is left.
+  const std::vector<CapsuleVelocity> rest(2);
+  EXPECT_NEAR(CalcHindsightMargin(robot, rest, 0.0, window, options), std::min(0.65, d1) - 0.02,
+              1e-12);
   EXPECT_THROW(CalcHindsightMargin(robot, velocity, -1.0, window, options), std::invalid_argument);
 }
 

@@ -5,14 +5,18 @@
 // q(s_k) of the plan re-timed at a candidate alpha (robot_plan.h Retime), each robot capsule i
 // at its planned velocity alpha_k dp/ds(s_k):
 //
-//   W_k   = [t_k, t_k + T_r + T_s,k]
+//   W_k   = [t_k, t_k + T_r + T_s,k + T_hold]
 //   check:  for every robot capsule i at q(s_k) and every region r at a step in W_k,
-//           distance(i, r) >= v_dir (T_r + T_s,k / 2) + Z_r
+//           distance(i, r) >= v_i (T_r + T_s,k / 2) + Z_r
 //
-// with v_dir the directed speed of the closest robot point toward r (2.1). The stop is the one
-// the trajectory executes (safety.md 6; ISO's S_s "measured along the planned path", 2.1): alpha
-// falls linearly at the stop model's rate, so T_s,k = alpha_k / rate (the smaller rate of the
-// braking's start and end) and a point covers v T_r + v T_s,k / 2 until it is still.
+// with v_i the planned link speed (the faster end point of capsule i; not the directed speed,
+// which is no bound for a turning link: another of its points can close in faster). The stop is the
+// one the trajectory executes (safety.md 6; ISO's S_s "measured along the planned path", 2.1):
+// alpha falls linearly at the stop model's rate, so T_s,k = alpha_k / rate (the smaller rate of the
+// braking's start and end) and a point covers v T_r + v T_s,k / 2 until it is still. T_hold
+// (the resume delay) keeps the window open while the stopped robot is held: without it a robot
+// that slowed into a place the forecast shows the person reaching a moment later would stop
+// there and be unable to leave (a closed-loop test had the robot park inside a hand's region).
 // This is the executed braking, not ISO's Cartesian a_s fallback of 2.5 m/s^2, which for the
 // Panda at full speed overestimates the stop 2x (T_s 0.6 s against 0.3 s).
 //
@@ -49,6 +53,10 @@ struct PlanCheckOptions {
   double human_uncertainty = 0.02;  ///< [Z_d] added to the observed pose's radii [m]
   double human_speed = 2.0;         ///< [v_h] growth past the last predicted step [m/s]
   double check_horizon = 1.0;       ///< samples t_k within [t_now, t_now + this] [s]
+  /// How long a stopped robot stays where it stopped before it may move again (the resume
+  /// delay of safety.md 6) [s]: the stop window is extended by it, since a held robot cannot
+  /// get out of the way of a region that arrives while it is held.
+  double hold_time = 0.3;
   /// Bisection steps between the largest passing and the smallest failing candidate (0: the
   /// candidates of 4.2 only).
   int refine_steps = 3;
@@ -83,18 +91,15 @@ class RegionTimeline {
   /// only known to be >= `enough` above it.
   double CalcWindowDistance(std::span<const Capsule> robot, double t_a, double t_b, double enough,
                             WindowHit* hit = nullptr) const;
-  /// How far the robot can come toward the regions during a stop: each pair's directed speed
-  /// v_dir (the robot point's velocity toward the region's closest point, floored at 0, as
-  /// ISO's S_r and S_s use it) times `time`, plus `margin`.
+  /// How far the robot can come toward the regions during a stop: each capsule's link speed
+  /// (its faster end point) times `time`, plus `margin`.
   struct StopReach {
     std::span<const CapsuleVelocity> velocity;  ///< (robot.size()) end-point velocities [m/s]
     double time = 0.0;                          ///< [s], T_r + T_s / 2 for a linear braking
     double margin = 0.0;                        ///< [Z_r] [m]
   };
-  /// min over robot capsules i and window regions of (distance - v_dir time - margin) [m]:
-  /// exact where negative, a lower bound >= 0 otherwise. The directed speed is sound for
-  /// straight motion over the stop: the distance to a convex region is convex along a line, so
-  /// it never falls faster than its initial rate.
+  /// min over robot capsules i and window regions of (distance - v_i time - margin) [m]:
+  /// exact where negative, a lower bound >= 0 otherwise.
   double CalcWindowMargin(std::span<const Capsule> robot, const StopReach& reach, double t_a,
                           double t_b, WindowHit* hit = nullptr) const;
   /// The union regions of the window as drawn: every part's region at every step in it.

@@ -58,10 +58,11 @@ double CalcHindsightMargin(std::span<const Capsule> robot_now, double v,
 
 /// The same with the robot's executed stop instead of ISO's a_s fallback (the stop the
 /// predictive check of plan_check.h assumes, so the two agree on what "safe" means):
-///   min over pairs of  d_pair - v_dir,pair (T_r + T_s / 2) - Z_r,
-/// v_dir the directed speed of the pair's closest robot point toward the true human capsule
-/// (2.1), T_s the stop time of the category-2 braking the trajectory executes (alpha falls
-/// linearly, so a point covers v T_s / 2). The window is [t, t + T_r + T_s].
+///   min over pairs of  d_pair - v_i (T_r + T_s / 2) - Z_r,
+/// v_i the speed of robot capsule i (its faster end point: the conservative reading of 7.2's
+/// speed, as the plan check uses it), T_s the stop time of the category-2 braking the
+/// trajectory executes (alpha falls linearly, so a point covers v T_s / 2). The window is
+/// [t, t + T_r + T_s].
 /// @param[in] velocity (robot_now.size()) current end-point velocities [m/s]
 /// @param[in] stop_time T_s [s], >= 0
 double CalcHindsightMargin(std::span<const Capsule> robot_now,
