@@ -48,7 +48,7 @@ bool ReplayOptions::IsValid(std::string* error) const {
 
 HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
                          const ReplayOptions& options)
-    : options_(options), duration_(duration), fk_(H36mSkeleton()) {
+    : options_(options), duration_(duration) {
   std::string error;
   FORESIGHT_THROW_UNLESS(options.IsValid(&error), error);
   FORESIGHT_THROW_UNLESS(start_frame >= 0, "start_frame must be >= 0");
@@ -113,7 +113,10 @@ HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
 void HumanReplay::CalcPoseFrom(const std::array<Matrix3d, kNumJoints>& R_PJ, double heading,
                                const Vector3d& T_A, double t, HumanPose* pose) const {
   const Skeleton& skeleton = H36mSkeleton();
-  CalcForwardKinematics(skeleton, R_PJ, KinematicsOptions{}, &fk_);
+  // Scratch per thread: the const methods stay safe to call from several threads (the run
+  // loop computes the next forecast, which reads the replay, beside the simulation).
+  thread_local KinematicsData fk(skeleton);
+  CalcForwardKinematics(skeleton, R_PJ, KinematicsOptions{}, &fk);
   // X_WA = Trans(position + hip_height z) RotZ(yaw) R_WA0; X_AH = [RotY(heading), T_A].
   const Matrix3d R_WA = Eigen::AngleAxisd(options_.yaw, Vector3d::UnitZ()).toRotationMatrix() *
                         ArchiveToWorldRotation();
@@ -122,8 +125,8 @@ void HumanReplay::CalcPoseFrom(const std::array<Matrix3d, kNumJoints>& R_PJ, dou
   pose->X_WH.linear() = R_WA * RotY(heading);
   pose->X_WH.translation() = p_WA + R_WA * T_A;
   const Matrix3d& R_WH = pose->X_WH.linear();
-  pose->p_WJ = (R_WH * fk_.p_HJ).colwise() + pose->X_WH.translation();
-  for (int j = 0; j < kNumJoints; ++j) pose->R_WJ[j] = R_WH * fk_.R_HJ[j];
+  pose->p_WJ = (R_WH * fk.p_HJ).colwise() + pose->X_WH.translation();
+  for (int j = 0; j < kNumJoints; ++j) pose->R_WJ[j] = R_WH * fk.R_HJ[j];
 }
 
 void HumanReplay::CalcKeyframePose(int k, HumanPose* pose) const {

@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -375,7 +376,10 @@ RunState::RunState(const Scenario& scenario_in, const RunOptions& options_in)
   mj_forward(scene.model(), scene.mutable_data());
 }
 
-RunState::~RunState() = default;
+RunState::~RunState() {
+  // A prefetched forecast still running reads the forecaster and the replay: finish it first.
+  if (forecast.next.valid()) forecast.next.wait();
+}
 
 void StartVideo(RunState* state) {
   if (!state->want_video) return;
@@ -424,11 +428,36 @@ void Predict(RunState* state) {
       std::min(replay.num_keyframes() - 1,
                static_cast<int>(std::floor(state->sensed.t / HumanReplay::kKeyframeDt + 1e-9)));
   f.updated_this_step = true;
+  // This update if it was prefetched for this keyframe; then start the next one.
+  std::future<PredictionUpdate> prefetched;
+  if (f.next.valid()) {
+    if (f.next_index == index && f.next_keyframe == k) {
+      prefetched = std::move(f.next);
+    } else {
+      f.next.wait();  // stale (cannot happen on a regular run): drop it
+      f.next = {};
+    }
+  }
+  const int next_step = state->step + state->update_stride;
+  if (state->options.prefetch_forecast && next_step < state->num_control_steps) {
+    const int next_k =
+        std::min(replay.num_keyframes() - 1,
+                 static_cast<int>(
+                     std::floor(next_step * state->control_dt / HumanReplay::kKeyframeDt + 1e-9)));
+    const RunForecaster* forecaster = state->forecaster.get();
+    const std::uint64_t seed = PredictionSeed(state->scenario.seed, index + 1);
+    f.next = std::async(std::launch::async,
+                        [forecaster, next_k, seed] { return forecaster->Update(next_k, seed); });
+    f.next_index = index + 1;
+    f.next_keyframe = next_k;
+  }
   try {
     if (index == state->options.fail_prediction_at_update) {
       throw std::runtime_error("injected failure (RunOptions::fail_prediction_at_update)");
     }
-    PredictionUpdate u = state->forecaster->Update(k, PredictionSeed(state->scenario.seed, index));
+    PredictionUpdate u = prefetched.valid() ? prefetched.get()
+                                            : state->forecaster->Update(
+                                                  k, PredictionSeed(state->scenario.seed, index));
     if (index == state->options.nan_prediction_at_update && !u.regions.empty() &&
         !u.regions[0].empty()) {
       u.regions[0][0].radius = kNaN;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <type_traits>
 
 #include "enum_names.h"
 #include "foresight/predictor/error.h"
@@ -326,7 +327,13 @@ nlohmann::json SafetySummary::ToJson() const {
   auto by_cause = [](const auto& values) {
     nlohmann::json m = nlohmann::json::object();
     for (int i = 0; i < kNumStopCauses; ++i) {
-      m[StopCauseToString(static_cast<StopCause>(i))] = FiniteOrNull(values[i]);
+      const auto v = values[i];
+      // Counts stay integers in the JSON; durations go through the finite-or-null rule.
+      if constexpr (std::is_integral_v<std::decay_t<decltype(v)>>) {
+        m[StopCauseToString(static_cast<StopCause>(i))] = v;
+      } else {
+        m[StopCauseToString(static_cast<StopCause>(i))] = FiniteOrNull(v);
+      }
     }
     return m;
   };

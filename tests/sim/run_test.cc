@@ -12,6 +12,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -274,6 +275,21 @@ TEST_F(RunTest, SameSeedGivesTheSameLog) {
   const std::string first = ReadFile(options.out_dir / "log.csv");
   RunScenario(scenario, options);
   EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), first);
+}
+
+// The forecast computed ahead on a second thread is the one a sequential run computes.
+TEST_F(RunTest, PrefetchedForecastsGiveTheSameLog) {
+  Scenario scenario = ShortScenario("duration: 0.6", "duration: 0.5");
+  scenario.controller.mode = ControllerMode::kGp;
+  RunOptions options = Options();
+  options.no_video = true;
+  options.prefetch_forecast = false;
+  RunScenario(scenario, options);
+  const std::string sequential = ReadFile(options.out_dir / "log.csv");
+  options.prefetch_forecast = true;
+  RunScenario(scenario, options);
+  EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), sequential);
+  EXPECT_GT(std::count(sequential.begin(), sequential.end(), '\n'), 40);
 }
 
 TEST_F(RunTest, WithoutForecasterThereAreNoPredictionNumbers) {

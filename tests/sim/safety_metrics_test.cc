@@ -774,6 +774,7 @@ TEST(SafetySummaryTest, ToJsonHasEveryKeyAndNullsForInfinities) {
   EXPECT_EQ(j["n_pstop_by_cause"]["CONTACT"], 1);
   EXPECT_EQ(j["n_pstop_by_cause"]["CURRENT_VIOLATION"], 0);
   EXPECT_NEAR(j["pstop_time_by_cause"]["CONTACT"].get<double>(), 0.1, 1e-12);
+  EXPECT_TRUE(j["n_pstop_by_cause"]["CONTACT"].is_number_integer());
 }
 
 }  // namespace

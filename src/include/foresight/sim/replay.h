@@ -50,6 +50,7 @@ struct HumanPose {
 };
 
 /// A recording prepared for replay: 25 Hz keyframes (the archive's even frames) from start_frame.
+/// Its const methods may be called from several threads at once.
 class HumanReplay {
  public:
   /// @param[in] motion the recording at 50 Hz (motion_io.h)
@@ -89,7 +90,6 @@ class HumanReplay {
   std::vector<std::array<Eigen::Quaterniond, kNumJoints>> keyframe_q_PJ_;  ///< (K) x 32
   std::vector<double> keyframe_heading_;          ///< (K) psi, unwrapped [rad]
   std::vector<Eigen::Vector3d> keyframe_root_T_;  ///< (K) T_A, y = 0 [m]
-  mutable KinematicsData fk_;
 };
 
 /// R_WA0: archive (+y up, facing +z) to world (+z up, facing +x). The one Y-up -> Z-up rotation.

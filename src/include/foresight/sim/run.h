@@ -84,6 +84,9 @@ struct RunOptions {
   // Fault injection for tests (-1: off). Indices count from 0.
   /// The forecaster throws at this update (a predictor failure).
   int fail_prediction_at_update = -1;
+  /// Compute each forecast update on a second thread while the simulation advances to it
+  /// (the results are the same as without; a test checks the logs are byte-identical).
+  bool prefetch_forecast = true;
   /// This update's regions get a NaN radius (a non-finite forecast).
   int nan_prediction_at_update = -1;
   /// The controller's input at this control step gets a NaN robot capsule end point (the

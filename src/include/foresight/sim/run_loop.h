@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -68,6 +69,12 @@ struct ForecastState {
   std::string error;               ///< why
   int num_attempts = 0;            ///< updates attempted so far (the update index of the next)
   bool updated_this_step = false;  ///< Predict attempted an update in this step
+  /// The next update, computed on a second thread while the simulation advances to it
+  /// (RunOptions::prefetch_forecast). Its inputs are the recording's frames up to that
+  /// update's keyframe and its own seed, so it equals what a call at that step would give.
+  std::future<PredictionUpdate> next;
+  int next_index = -1;     ///< the update index `next` was computed for
+  int next_keyframe = -1;  ///< and its keyframe
 };
 
 /// Everything a run holds. Built by the set-up; the pieces above advance it.
