@@ -111,7 +111,7 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
   for (size_t i = 0; i < robot.size(); ++i) {
     // The link's speed: its faster end point bounds every point of the segment. (The
     // directed speed at the closest point is not a bound: another point of a turning link,
-    // or another link, can close in faster; a closed-loop test touched the person with it.)
+    // or another link, can close in faster.)
     const CapsuleVelocity& v = reach.velocity[i];
     const double reach_max = std::max(v.v0.norm(), v.v1.norm()) * reach.time + reach.margin;
     for (int p = 0; p < kNumHumanParts; ++p) {

@@ -73,9 +73,10 @@ struct PredictiveOptions {
   /// How far ahead the re-timed plan is checked against the regions (3.4) [s], (0, 2]. The
   /// check is repeated every control step, so safety needs only that the robot can still stop
   /// safely at the next forecast updates; each sample's stop window already reaches T_r + T_s
-  /// (up to about 0.5 s) past it. A longer look-ahead slows the robot earlier, but with today's
-  /// regions (0.45 m at 1 s for a standing person, 0.9 m for a walker) it holds the robot for
-  /// good: over the shipped scenarios gp completes 0 cycles at 1.0 s and 2 at 0.08 s (README).
+  /// + the hold (up to about 0.8 s) past it. A longer look-ahead slows the robot earlier, but with
+  /// today's regions (0.45 m at 1 s for a standing person, 0.9 m for a walker) it holds the robot
+  /// for good: over the shipped scenarios gp completes 0 cycles at 1.0 s and 1 at 0.08 s, with
+  /// slowdowns 4.6 / never moved / 773 at 1.0 s against 2.0 / 15 / 23 at 0.08 s (README).
   /// Default: two forecast updates (0.08 s).
   double check_horizon = 0.08;
   /// True: alpha = min(ISO alpha_now, alpha_pred) (ISO compliance plus anticipation, 4.3).
