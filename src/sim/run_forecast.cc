@@ -50,6 +50,7 @@ PredictedRegionOptions MakePredictedRegionOptions(const Scenario& scenario) {
   regions.kappa = scenario.predictor.kappa;
   regions.human_uncertainty = scenario.controller.ssm.human_uncertainty;
   regions.body = scenario.controller.body;
+  regions.calibration = scenario.predictor.calibration;
   return regions;
 }
 

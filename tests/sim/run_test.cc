@@ -292,6 +292,25 @@ TEST_F(RunTest, PrefetchedForecastsGiveTheSameLog) {
   EXPECT_GT(std::count(sequential.begin(), sequential.end(), '\n'), 40);
 }
 
+// predictor.calibration (c_k of safety.md 3.3) reaches the regions the controller acts on: the
+// constant-velocity forecast's 0.4 s regions grow by (c - 1) kappa sigma.
+TEST_F(RunTest, CalibrationWidensTheRegions) {
+  Scenario scenario = ShortScenario();
+  scenario.controller.mode = ControllerMode::kConstantVelocity;
+  RunOptions options = Options();
+  options.no_video = true;
+  RunScenario(scenario, options);
+  auto radius = [&] {
+    const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+    return json["prediction"]["horizons"]["0.4"]["region_radius_mean"].get<double>();
+  };
+  const double plain = radius();
+  scenario.predictor.calibration = {2.0};
+  RunScenario(scenario, options);
+  // sigma at 0.4 s = 0.5 * 0.5 m/s^2 * 0.16 s^2 = 0.04 m on every joint: kappa sigma = 0.112 m.
+  EXPECT_NEAR(radius() - plain, 2.80 * 0.04, 1e-9);
+}
+
 TEST_F(RunTest, WithoutForecasterThereAreNoPredictionNumbers) {
   Scenario scenario = ShortScenario();
   scenario.predictor.forecaster = ForecasterKind::kNone;

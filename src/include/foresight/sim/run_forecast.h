@@ -35,7 +35,8 @@ const char* ForecastSourceToString(ForecastSource source);
 /// The table of the file comment.
 ForecastSource SelectForecastSource(const Scenario& scenario);
 
-/// kappa = predictor.kappa, Z_d = controller.human_uncertainty, radii = controller.body.
+/// kappa = predictor.kappa, c_k = predictor.calibration, Z_d = controller.human_uncertainty,
+/// radii = controller.body.
 PredictedRegionOptions MakePredictedRegionOptions(const Scenario& scenario);
 
 /// True if every mean and sigma of the occupancy and every region end point and radius is
