@@ -71,6 +71,17 @@ void BM_PhysicsReplaySeparation(benchmark::State& state) {
 }
 BENCHMARK(BM_PhysicsReplaySeparation)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
+// Whole runs of `scenario` without video; the "rtf" counter is simulated seconds per wall second.
+void RunWithoutVideo(benchmark::State& state, const Scenario& scenario, const char* out_name) {
+  RunOptions options;
+  options.out_dir = std::filesystem::temp_directory_path() / out_name;
+  options.data_root = kDataRoot;
+  options.no_video = true;
+  double sim_time = 0;
+  for (auto _ : state) sim_time += RunScenario(scenario, options).t_end;
+  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+}
+
 // The whole run loop (IK, trajectory, the scenario's controller, metrics, log) without video,
 // on smoke.yaml under a controller mode (state.range(0): 0 reactive, 1 gp, 2 oracle); the "rtf"
 // counter is the real-time factor of a complete run (set-up, model loading and the outputs
@@ -82,16 +93,7 @@ void BM_RunScenarioNoVideo(benchmark::State& state) {
       ReadScenario(std::filesystem::path(FORESIGHT_SCENARIOS_DIR) / "smoke.yaml", kDataRoot);
   scenario.controller.mode = kModes[state.range(0)];
   state.SetLabel(ControllerModeToString(scenario.controller.mode));
-  RunOptions options;
-  options.out_dir = std::filesystem::temp_directory_path() / "foresight_sim_bench";
-  options.data_root = kDataRoot;
-  options.no_video = true;
-  double sim_time = 0;
-  for (auto _ : state) {
-    const RunSummary summary = RunScenario(scenario, options);
-    sim_time += summary.t_end;
-  }
-  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+  RunWithoutVideo(state, scenario, "foresight_sim_bench");
 }
 BENCHMARK(BM_RunScenarioNoVideo)
     ->Arg(0)
@@ -106,16 +108,7 @@ void BM_RunWalkingApproachGp(benchmark::State& state) {
   Scenario scenario = ReadScenario(
       std::filesystem::path(FORESIGHT_SCENARIOS_DIR) / "walking_approach.yaml", kDataRoot);
   scenario.controller.mode = ControllerMode::kGp;
-  RunOptions options;
-  options.out_dir = std::filesystem::temp_directory_path() / "foresight_sim_bench_walking";
-  options.data_root = kDataRoot;
-  options.no_video = true;
-  double sim_time = 0;
-  for (auto _ : state) {
-    const RunSummary summary = RunScenario(scenario, options);
-    sim_time += summary.t_end;
-  }
-  state.counters["rtf"] = benchmark::Counter(sim_time, benchmark::Counter::kIsRate);
+  RunWithoutVideo(state, scenario, "foresight_sim_bench_walking");
 }
 BENCHMARK(BM_RunWalkingApproachGp)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 

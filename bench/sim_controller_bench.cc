@@ -67,16 +67,9 @@ struct Cell {
     ControllerInput input;
     input.t = forecast.t_observed;
     input.dt = 0.01;
-    const double s = trajectory.path_time(), h = 1e-5;
-    std::vector<Capsule> ahead;
-    plan.CalcCapsules(s, &input.robot.capsules);
-    plan.CalcCapsules(s + h, &ahead);
-    for (size_t i = 0; i < ahead.size(); ++i) {
-      const CapsuleVelocity v{(ahead[i].p0 - input.robot.capsules[i].p0) / h,
-                              (ahead[i].p1 - input.robot.capsules[i].p1) / h};
-      input.robot.nominal_velocity.push_back(v);
-      input.robot.velocity.push_back(v);
-    }
+    plan.CalcCapsuleMotion(trajectory.path_time(), &input.robot.capsules,
+                           &input.robot.nominal_velocity);
+    input.robot.velocity = input.robot.nominal_velocity;  // at alpha = 1
     input.robot.max_alpha_decrease_rate = trajectory.CalcMaxSpeedScaleDecreaseRate();
     input.robot.plan = &plan;
     input.human.t_observed = forecast.t_observed;

@@ -203,6 +203,9 @@ class StopMachine {
   }
 
   void set_state(ControllerState state) { state_ = state; }
+  // While another controller commands (the fail-safe wrapper between faults): the next stop
+  // brakes from what it commanded.
+  void Follow(double alpha) { alpha_ = alpha; }
 
  private:
   SsmOptions options_;
@@ -546,7 +549,7 @@ class PredictiveController final : public SafetyController {
 class FailSafeController final : public SafetyController {
  public:
   FailSafeController(std::unique_ptr<SafetyController> inner, const SsmOptions& ssm)
-      : inner_(std::move(inner)), ssm_(ssm) {}
+      : inner_(std::move(inner)), ssm_(ssm), machine_(ssm) {}
 
   ControllerOutput Update(const ControllerInput& input) override {
     CheckInput(input);  // the caller's structural errors are not faults
@@ -572,50 +575,27 @@ class FailSafeController final : public SafetyController {
       out.alpha_now = out.ssm.alpha_now;
       out.fallback = true;
       out.fallback_reason = "fault: " + fault;
-      if (!faulted_) {
-        StopEvent event;
-        event.t_trigger = input.t;
-        event.cause = StopCause::kControllerFault;
-        event.separation = out.ssm.min_separation;
-        event.protective_separation = out.ssm.protective_separation;
-        event.robot_speed = out.ssm.max_robot_speed;
-        event.detail = fault;
-        faults_.push_back(event);
-        faulted_ = true;
-        out.stop_triggered = true;
-      }
-      ok_time_ = 0.0;
-    } else if (faulted_) {
-      ok_time_ += input.dt;
+      machine_.Trigger(input.t, StopCause::kControllerFault, out.ssm, fault, &out);
     }
-    if (faulted_) {
-      StopEvent& event = faults_.back();
-      if (alpha_ > 0.0) {
-        event.braking_distance += out.ssm.max_robot_speed * input.dt;
-        alpha_ = RateLimitSpeedScale(alpha_, 0.0, input.dt, ssm_.alpha_increase_rate,
-                                     input.robot.max_alpha_decrease_rate);
-        if (alpha_ <= 0.0) {
-          event.t_standstill = input.t;
-          event.stop_model_exceeded = input.t - event.t_trigger > ssm_.max_stop_time;
-        }
-      }
-      if (alpha_ <= 0.0 && ok_time_ >= ssm_.resume_delay - kTimeSlack) {
-        event.t_resume = input.t;
-        faulted_ = false;
-        out.resumed = true;
+    if (machine_.stopped()) {
+      // Held until the inner controller has answered normally for resume_delay; on release
+      // its answer of this step goes out.
+      const double inner_target = out.alpha_target;
+      machine_.StepStopped(input.t, input.dt, fault.empty(), input.robot.max_alpha_decrease_rate,
+                           out.ssm.max_robot_speed, &out);
+      if (machine_.stopped()) {
+        out.alpha = machine_.alpha();
+        out.state = machine_.state();
       } else {
-        out.alpha = alpha_;
-        out.alpha_target = 0.0;
-        out.state = alpha_ > 0.0 ? ControllerState::kProtectiveStop : ControllerState::kHold;
+        out.alpha_target = inner_target;
       }
     }
-    if (!faulted_) alpha_ = out.alpha;
+    if (!machine_.stopped()) machine_.Follow(out.alpha);
     MergeEvents();
     return out;
   }
   ControllerState state() const override {
-    if (faulted_) return alpha_ > 0.0 ? ControllerState::kProtectiveStop : ControllerState::kHold;
-    return inner_->state();
+    return machine_.stopped() ? machine_.state() : inner_->state();
   }
   ControllerMode mode() const override { return inner_->mode(); }
   const std::vector<StopEvent>& stop_events() const override { return events_; }
@@ -626,8 +606,9 @@ class FailSafeController final : public SafetyController {
  private:
   void MergeEvents() {
     const auto& inner = inner_->stop_events();
+    const auto& faults = machine_.events();
     events_.assign(inner.begin(), inner.end());
-    events_.insert(events_.end(), faults_.begin(), faults_.end());
+    events_.insert(events_.end(), faults.begin(), faults.end());
     std::stable_sort(events_.begin(), events_.end(), [](const StopEvent& a, const StopEvent& b) {
       return a.t_trigger < b.t_trigger;
     });
@@ -635,10 +616,7 @@ class FailSafeController final : public SafetyController {
 
   std::unique_ptr<SafetyController> inner_;
   SsmOptions ssm_;
-  bool faulted_ = false;
-  double alpha_ = 1.0;    // last commanded alpha [-]
-  double ok_time_ = 0.0;  // how long the inner controller has answered normally [s]
-  std::vector<StopEvent> faults_;
+  StopMachine machine_;  // the CONTROLLER_FAULT stops; follows the inner command otherwise
   std::vector<StopEvent> events_;
 };
 

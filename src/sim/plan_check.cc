@@ -163,20 +163,20 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
   for (int k = 0; k < n; ++k) {
     const double s = retimed.path_time[k];
     const double alpha = retimed.alpha[k];
-    plan.CalcCapsulePathVelocities(s, &velocity);
+    plan.CalcCapsuleMotion(s, &robot, &velocity);
     for (CapsuleVelocity& v : velocity) {
       v.v0 *= alpha;
       v.v1 *= alpha;
     }
     // The stop, with the braking rate of its start and of where it ends (the rate changes
     // along the path; the smaller one bounds the stop).
-    double t_s = plan.CalcStopTime(s, alpha);
+    const Trajectory& trajectory = plan.trajectory();
+    double t_s = trajectory.CalcStopTime(s, alpha);
     const double s_end = s + alpha * (t_r + 0.5 * t_s);
-    t_s = std::max(t_s, plan.CalcStopTime(s_end, alpha));
+    t_s = std::max(t_s, trajectory.CalcStopTime(s_end, alpha));
     const RegionTimeline::StopReach reach{velocity, t_r + 0.5 * t_s, options.robot_uncertainty};
     const double t_k = t_now + k * dt;
     const double t_end = t_k + t_r + t_s + options.hold_time;
-    plan.CalcCapsules(s, &robot);
     WindowHit hit;
     const double margin = regions.CalcWindowMargin(robot, reach, t_k, t_end, &hit);
     result.margin_min = std::min(result.margin_min, margin);

@@ -45,39 +45,25 @@ void PlanPreview::CalcCapsules(double s, std::vector<Capsule>* capsules) const {
   model_->CalcCapsules(q, capsules);
 }
 
+void PlanPreview::CalcCapsuleMotion(double s, std::vector<Capsule>* capsules,
+                                    std::vector<CapsuleVelocity>* velocities) const {
+  thread_local std::vector<Capsule> ahead;
+  CalcCapsules(s, capsules);
+  CalcCapsules(s + kPathSpeedStep, &ahead);
+  velocities->resize(capsules->size());
+  for (size_t i = 0; i < capsules->size(); ++i) {
+    (*velocities)[i] = CapsuleVelocity{(ahead[i].p0 - (*capsules)[i].p0) / kPathSpeedStep,
+                                       (ahead[i].p1 - (*capsules)[i].p1) / kPathSpeedStep};
+  }
+}
+
 double PlanPreview::CalcMaxPointPathSpeed(double s) const {
-  thread_local std::vector<double> speeds;
-  CalcCapsulePathSpeeds(s, &speeds);
-  return speeds.empty() ? 0.0 : *std::max_element(speeds.begin(), speeds.end());
-}
-
-void PlanPreview::CalcCapsulePathSpeeds(double s, std::vector<double>* speeds) const {
-  thread_local std::vector<Capsule> a, b;
-  CalcCapsules(s, &a);
-  CalcCapsules(s + kPathSpeedStep, &b);
-  speeds->resize(a.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    (*speeds)[i] =
-        std::max((b[i].p0 - a[i].p0).norm(), (b[i].p1 - a[i].p1).norm()) / kPathSpeedStep;
-  }
-}
-
-void PlanPreview::CalcCapsulePathVelocities(double s,
-                                            std::vector<CapsuleVelocity>* velocities) const {
-  thread_local std::vector<Capsule> a, b;
-  CalcCapsules(s, &a);
-  CalcCapsules(s + kPathSpeedStep, &b);
-  velocities->resize(a.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    (*velocities)[i] =
-        CapsuleVelocity{(b[i].p0 - a[i].p0) / kPathSpeedStep, (b[i].p1 - a[i].p1) / kPathSpeedStep};
-  }
-}
-
-double PlanPreview::CalcStopTime(double s, double alpha) const {
-  const double rate = trajectory_->CalcMaxSpeedScaleDecreaseRate(s);
-  if (!(alpha > 0.0) || !std::isfinite(rate) || !(rate > 0.0)) return 0.0;
-  return alpha / rate;
+  thread_local std::vector<Capsule> capsules;
+  thread_local std::vector<CapsuleVelocity> velocities;
+  CalcCapsuleMotion(s, &capsules, &velocities);
+  double speed = 0.0;
+  for (const CapsuleVelocity& v : velocities) speed = std::max({speed, v.v0.norm(), v.v1.norm()});
+  return speed;
 }
 
 RetimedPlan PlanPreview::Retime(double alpha_target, double dt, int num_samples) const {

@@ -10,19 +10,15 @@
 #include "foresight/sim/mujoco_version.h"
 #include "foresight/sim/run_loop.h"
 #include "foresight/sim/scene.h"
+#include "json_util.h"
 
 namespace foresight::sim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-nlohmann::json FiniteOrNull(double v) {
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
-}
-template <typename T>
-nlohmann::json OptionalOrNull(const std::optional<T>& v) {
-  return v.has_value() ? nlohmann::json(*v) : nlohmann::json();
-}
+using internal::FiniteOrNull;
+using internal::OptionalOrNull;
 
 nlohmann::json StopEventToJson(const StopEvent& e) {
   return {{"cause", StopCauseToString(e.cause)},

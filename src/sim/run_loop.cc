@@ -242,9 +242,7 @@ double CalcStepHindsightMargin(RunState* state) {
   const SsmOptions& ssm = state->scenario.controller.ssm;
   const double t = state->sensed.t;
   const Trajectory& trajectory = state->trajectory;
-  const double rate = trajectory.CalcMaxSpeedScaleDecreaseRate();
-  const double alpha = trajectory.path_speed();
-  const double t_s = std::isfinite(rate) && rate > 0.0 ? alpha / rate : 0.0;
+  const double t_s = trajectory.CalcStopTime(trajectory.path_time(), trajectory.path_speed());
   const double t_w = t + ssm.reaction_time + t_s;
   auto& window = state->hindsight_window;
   size_t n = 0;

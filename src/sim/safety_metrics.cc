@@ -11,6 +11,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/sim/panda.h"
 #include "foresight/sim/scene.h"
+#include "json_util.h"
 
 namespace foresight::sim {
 
@@ -57,9 +58,7 @@ void CountEpisode(bool now, bool* before, int* count) {
   *before = now;
 }
 
-nlohmann::json FiniteOrNull(double v) {
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
-}
+using internal::FiniteOrNull;
 
 // Percentile q in [0, 1] of finite-or-infinite values (NaN dropped), linear interpolation
 // between order statistics at rank q (n - 1); +infinity when empty.
@@ -92,12 +91,12 @@ double CalcHindsightMargin(std::span<const Capsule> robot_now, double v,
                            std::span<const std::vector<Capsule>> true_window,
                            const SsmOptions& options) {
   FORESIGHT_THROW_UNLESS(std::isfinite(v) && v >= 0, "v = " + std::to_string(v));
-  double d_true = kInfinity;
-  for (const std::vector<Capsule>& human : true_window) {
-    d_true = std::min(d_true, CalcMinSeparation(robot_now, human).min_separation);
-  }
-  if (!std::isfinite(d_true)) return kInfinity;
-  return d_true - CalcHindsightStopDistance(v, options);
+  // The executed-stop form with every capsule at speed v and a constant deceleration a_s
+  // (T_s = v / a_s, so v T_s / 2 = v^2 / (2 a_s)).
+  const CapsuleVelocity uniform{Eigen::Vector3d(v, 0, 0), Eigen::Vector3d(v, 0, 0)};
+  const std::vector<CapsuleVelocity> velocity(robot_now.size(), uniform);
+  return CalcHindsightMargin(robot_now, velocity, v / options.braking_deceleration, true_window,
+                             options);
 }
 
 double CalcHindsightMargin(std::span<const Capsule> robot_now,

@@ -356,6 +356,12 @@ double Trajectory::CalcMaxSpeedScaleDecreaseRate(double s) const {
   return rate;
 }
 
+double Trajectory::CalcStopTime(double s, double alpha) const {
+  const double rate = CalcMaxSpeedScaleDecreaseRate(s);
+  if (!(alpha > 0.0) || !std::isfinite(rate) || !(rate > 0.0)) return 0.0;
+  return alpha / rate;
+}
+
 double Trajectory::Advance(double alpha_command, double dt) {
   FORESIGHT_THROW_UNLESS(dt >= 0.0, "dt = " + std::to_string(dt));
   FORESIGHT_THROW_UNLESS(!std::isnan(alpha_command), "alpha_command is NaN");

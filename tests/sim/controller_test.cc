@@ -325,15 +325,8 @@ struct PandaTask {
 RobotSafetyInput RobotInput(const PlanPreview& plan) {
   const Trajectory& trajectory = plan.trajectory();
   RobotSafetyInput robot;
-  const double s = trajectory.path_time();
-  const double h = 1e-5;
-  std::vector<Capsule> ahead;
-  plan.CalcCapsules(s, &robot.capsules);
-  plan.CalcCapsules(s + h, &ahead);
-  for (size_t i = 0; i < ahead.size(); ++i) {
-    const CapsuleVelocity nominal{(ahead[i].p0 - robot.capsules[i].p0) / h,
-                                  (ahead[i].p1 - robot.capsules[i].p1) / h};
-    robot.nominal_velocity.push_back(nominal);
+  plan.CalcCapsuleMotion(trajectory.path_time(), &robot.capsules, &robot.nominal_velocity);
+  for (const CapsuleVelocity& nominal : robot.nominal_velocity) {
     robot.velocity.push_back(
         {trajectory.path_speed() * nominal.v0, trajectory.path_speed() * nominal.v1});
   }

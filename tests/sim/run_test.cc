@@ -113,6 +113,12 @@ class RunTest : public testing::MujocoTest {
     options.data_root = foresight::testing::DataRoot();
     return options;
   }
+  /// Runs without video and returns the log.csv written.
+  std::string RunLog(const Scenario& scenario, RunOptions options) {
+    options.no_video = true;
+    RunScenario(scenario, options);
+    return ReadFile(options.out_dir / "log.csv");
+  }
 };
 
 TEST_F(RunTest, ShortRunWritesAllOutputs) {
@@ -269,12 +275,8 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
 
 TEST_F(RunTest, SameSeedGivesTheSameLog) {
   const Scenario scenario = ShortScenario("duration: 0.6", "duration: 0.2");
-  RunOptions options = Options();
-  options.no_video = true;
-  RunScenario(scenario, options);
-  const std::string first = ReadFile(options.out_dir / "log.csv");
-  RunScenario(scenario, options);
-  EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), first);
+  const std::string first = RunLog(scenario, Options());
+  EXPECT_EQ(RunLog(scenario, Options()), first);
 }
 
 // The forecast computed ahead on a second thread is the one a sequential run computes.
@@ -282,13 +284,10 @@ TEST_F(RunTest, PrefetchedForecastsGiveTheSameLog) {
   Scenario scenario = ShortScenario("duration: 0.6", "duration: 0.5");
   scenario.controller.mode = ControllerMode::kGp;
   RunOptions options = Options();
-  options.no_video = true;
   options.prefetch_forecast = false;
-  RunScenario(scenario, options);
-  const std::string sequential = ReadFile(options.out_dir / "log.csv");
+  const std::string sequential = RunLog(scenario, options);
   options.prefetch_forecast = true;
-  RunScenario(scenario, options);
-  EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), sequential);
+  EXPECT_EQ(RunLog(scenario, options), sequential);
   EXPECT_GT(std::count(sequential.begin(), sequential.end(), '\n'), 40);
 }
 
@@ -573,12 +572,8 @@ TEST_F(RunTest, NominalTaskIsTheRolloutAtFullSpeed) {
 TEST_F(RunTest, PredictiveModeGivesTheSameLogForTheSameSeed) {
   Scenario scenario = ShortScenario("mode: none", "mode: gp");
   scenario.data.duration = 0.3;
-  RunOptions options = Options();
-  options.no_video = true;
-  RunScenario(scenario, options);
-  const std::string first = ReadFile(options.out_dir / "log.csv");
-  RunScenario(scenario, options);
-  EXPECT_EQ(ReadFile(options.out_dir / "log.csv"), first);
+  const std::string first = RunLog(scenario, Options());
+  EXPECT_EQ(RunLog(scenario, Options()), first);
 }
 
 TEST_F(RunTest, ThePiecesRunAloneOnARunState) {

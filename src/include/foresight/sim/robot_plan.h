@@ -68,19 +68,14 @@ class PlanPreview {
 
   /// The robot capsules at path time s (>= the trajectory's current path time), in W.
   void CalcCapsules(double s, std::vector<Capsule>* capsules) const;
+  /// The capsules at path time s and their end-point velocities dp/ds [m/s at alpha = 1]
+  /// (a forward difference of our FK), resized to the capsule count.
+  void CalcCapsuleMotion(double s, std::vector<Capsule>* capsules,
+                         std::vector<CapsuleVelocity>* velocities) const;
   /// max over capsule end points of |dp/ds| at path time s [m/s at alpha = 1]. Times alpha it
   /// bounds the planned speed of every axis point: a rigid link's point velocities interpolate
   /// its end points' (ssm.h CapsuleVelocity), so no point of a segment is faster.
   double CalcMaxPointPathSpeed(double s) const;
-  /// Per capsule, max over its two end points of |dp/ds| at path time s [m/s at alpha = 1].
-  /// `speeds` is resized to the capsule count.
-  void CalcCapsulePathSpeeds(double s, std::vector<double>* speeds) const;
-  /// Per capsule, the end-point velocities dp/ds at path time s [m/s at alpha = 1].
-  void CalcCapsulePathVelocities(double s, std::vector<CapsuleVelocity>* velocities) const;
-  /// The robot's stop at path time s and path speed alpha, as Trajectory::Advance executes it
-  /// (category 2, path-accurate: alpha falls at the stop model's rate, safety.md 6): the time
-  /// to standstill alpha / CalcMaxSpeedScaleDecreaseRate(s) [s] (0 at rest).
-  double CalcStopTime(double s, double alpha) const;
   /// Re-times the plan: n samples at dt of the time scaling that holds alpha_target.
   RetimedPlan Retime(double alpha_target, double dt, int num_samples) const;
 

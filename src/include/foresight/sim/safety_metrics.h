@@ -41,7 +41,8 @@ double CalcHindsightWindow(double v, const SsmOptions& options);
 /// at speed v: v T_r + v^2 / (2 a_s) + Z_r [m] (the right-hand side of 7.2's unsafe test).
 double CalcHindsightStopDistance(double v, const SsmOptions& options);
 
-/// Hindsight safety margin of one control step (safety.md 7.2):
+/// Hindsight safety margin of one control step in safety.md 7.2's literal form (the run uses
+/// the executed-stop form below; this is its special case of one speed and a constant a_s):
 ///   d_true - (v T_r + v^2 / (2 a_s) + Z_r),
 /// with d_true the minimum signed capsule distance over every robot capsule now and every true
 /// human capsule at every sampled time of the stop window. The step is unsafe when the margin

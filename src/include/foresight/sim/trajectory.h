@@ -87,6 +87,10 @@ class Trajectory {
   double CalcMaxSpeedScaleDecreaseRate() const { return CalcMaxSpeedScaleDecreaseRate(s_); }
   /// The same at path time s (>= path_time()) [1/s].
   double CalcMaxSpeedScaleDecreaseRate(double s) const;
+  /// Time to standstill of a protective stop at path time s and path speed alpha, as Advance
+  /// executes it (category 2: alpha falls at the stop model's rate at s):
+  /// alpha / CalcMaxSpeedScaleDecreaseRate(s) [s]; 0 at rest.
+  double CalcStopTime(double s, double alpha) const;
 
   /// Moves alpha toward alpha_command (clamped to [0, 1]) within the rate limits (increase
   /// max_alpha_increase_rate, decrease CalcMaxSpeedScaleDecreaseRate()), then s += alpha * dt.
