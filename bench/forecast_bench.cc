@@ -1,5 +1,6 @@
 // Forecast latency (issue 3 "Speed"): CalcForecast for all 96 groups of one window (target
-// < 1 ms on one core) and CalcOccupancy with 200 samples through FK (target < 5 ms).
+// < 1 ms on one core) and CalcOccupancy with 200 samples through FK (target < 5 ms), against
+// CalcOccupancyLinearized (no samples).
 // The model has the P1 default sizes (H 12, F 50, L 3, M 25) with random parameters: the cost
 // does not depend on their values.
 //   build/bench/forecast_bench --benchmark_min_time=1
@@ -68,6 +69,17 @@ void BM_Occupancy200Samples(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Occupancy200Samples)->Arg(200)->Unit(benchmark::kMillisecond);
+
+// The same occupancy without samples (issue 10: one prediction update under 3 ms).
+void BM_OccupancyLinearized(benchmark::State& state) {
+  omp_set_num_threads(1);
+  const Fixture& f = GetFixture();
+  const Forecast forecast = f.predictor->CalcForecast(f.past);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(f.predictor->CalcOccupancyLinearized(forecast, f.past.col(11)));
+  }
+}
+BENCHMARK(BM_OccupancyLinearized)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace foresight

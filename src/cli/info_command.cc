@@ -90,6 +90,19 @@ void RunModelInfo(const std::string& path, bool json) {
       {"seed", p.seed},
       {"command", p.command},
   };
+  if (model.root.has_value()) {
+    const GpConfig& rc = model.root->params.config();
+    out["root"] = {{"num_past_poses", model.root->num_past_poses},
+                   {"num_inducing", rc.num_inducing},
+                   {"num_latents", rc.num_latents},
+                   {"num_stored_doubles", model.root->params.data().size()},
+                   {"variance_model", model.root->noise_a.size() > 0}};
+  } else {
+    out["root"] = nullptr;
+  }
+  out["calibration"] = {{"feature_scale", model.calibration.feature_scale},
+                        {"position_scale", model.calibration.position_scale},
+                        {"fitted_on", model.calibration.fitted_on}};
   if (json) {
     std::printf("%s\n", out.dump(2).c_str());
     return;
@@ -109,6 +122,29 @@ void RunModelInfo(const std::string& path, bool json) {
       p.num_training_windows, p.epochs, p.best_epoch, p.best_val_nll);
   std::printf("  validation: %s\n", p.validation.c_str());
   std::printf("  command: %s\n", p.command.c_str());
+  if (model.root.has_value()) {
+    const GpConfig& rc = model.root->params.config();
+    std::printf("  root forecaster: learned (3 groups: forward, lateral, yaw; %d past poses, M = %d, "
+                "L = %d%s)\n",
+                model.root->num_past_poses, rc.num_inducing, rc.num_latents,
+                model.root->noise_a.size() > 0 ? ", speed-dependent variance" : "");
+  } else {
+    std::printf("  root forecaster: none (the simulation uses constant velocity)\n");
+  }
+  const auto& cal = model.calibration;
+  if (cal.empty()) {
+    std::printf("  calibration: none\n");
+  } else {
+    auto at = [](const std::vector<double>& v, std::size_t k) {
+      return k < v.size() ? v[k] : 1.0;
+    };
+    const std::size_t F = std::max(cal.feature_scale.size(), cal.position_scale.size());
+    std::printf("  calibration (%s): feature sd x %.2f / %.2f / %.2f, position sd x %.2f / %.2f / "
+                "%.2f at steps 1 / %zu / %zu\n",
+                cal.fitted_on.c_str(), at(cal.feature_scale, 0), at(cal.feature_scale, F / 2 - 1),
+                at(cal.feature_scale, F - 1), at(cal.position_scale, 0),
+                at(cal.position_scale, F / 2 - 1), at(cal.position_scale, F - 1), F / 2, F);
+  }
 }
 
 void RunInfoCommand(const InfoCommandOptions& options) {

@@ -15,11 +15,14 @@
 #include <vector>
 
 #include "commands.h"
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/model_file.h"
+#include "foresight/predictor/root_forecast.h"
 #include "foresight/predictor/train.h"
 #include "foresight/predictor/training_data.h"
+#include "foresight/sim/prediction.h"
 
 namespace foresight::cli {
 
@@ -40,40 +43,92 @@ struct TrainCommandOptions {
   int num_inducing = 25;
   int num_latents = 3;
   bool quiet = false;
+  bool no_root = false;
+  bool no_calibration = false;
+  std::string body_from;
+  int root_epochs = 20;
   TrainOptions train;
   std::string command_line;
 };
 
-void RunTrainCommand(const TrainCommandOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
-  const Protocol protocol = StringToProtocol(o.protocol);
-  const Representation rep = StringToRepresentation(o.representation);
-  GpConfig config;
-  const WindowOptions window = DefaultWindowOptions(protocol);
-  config.input_size = window.num_input_frames;
-  config.output_size = window.num_output_frames;
-  config.num_inducing = o.num_inducing;
-  config.num_latents = o.num_latents;
-  config.linear_term = !o.no_linear;
-  config.shared_inducing = !o.per_latent_inducing;
-  if (!StringToGpKernel(o.kernel, &config.kernel)) {
-    throw InputError("--kernel '" + o.kernel + "' is not one of matern32, matern52, rbf");
+// Held-out root displacement error at 1 s and 2 s: the learned forecaster against today's
+// constant-velocity model (velocity over the last 5 intervals, straight on).
+void PrintRootComparison(const RootForecaster& forecaster, const RootWindowSet& val) {
+  const int H = forecaster.num_past_poses(), F = forecaster.num_steps();
+  const int n = forecaster.model().velocity_window;
+  const double dt = forecaster.model().pose_dt;
+  double learned[2] = {0, 0}, cv[2] = {0, 0};
+  const int steps[2] = {std::min(F, 25), F};
+  for (const auto& path : val.paths) {
+    const Forecast f = forecaster.CalcForecastFromPath(path);
+    const Eigen::Vector2d v = -path.col(H - 1 - n).head<2>() / (n * dt);
+    for (int i = 0; i < 2; ++i) {
+      const int k = steps[i];
+      const Eigen::Vector2d truth = path.col(H - 1 + k).head<2>();
+      learned[i] += (truth - f.mean.row(k - 1).head<2>().transpose()).norm();
+      cv[i] += (truth - v * (k * dt)).norm();
+    }
   }
-  TrainOptions train = o.train;
-  // Short runs (tests, slices) keep a warm-up shorter than the run itself.
-  train.warmup_epochs = std::min(train.warmup_epochs, train.max_epochs - 1);
-  std::string error;
-  if (!config.IsValid(&error)) throw InputError(error);
-  if (!train.IsValid(&error)) throw InputError(error);
+  const double N = static_cast<double>(val.size());
+  std::printf(
+      "train: root held-out FDE at %.2f s / %.2f s: learned %.3f / %.3f m, constant "
+      "velocity %.3f / %.3f m (%zu windows)\n",
+      steps[0] * dt, steps[1] * dt, learned[0] / N, learned[1] / N, cv[0] / N, cv[1] / N,
+      val.size());
+}
 
-  const auto root = ResolveDataRoot(o.data);
-  TrainingDataRequest request;
-  request.protocol = protocol;
-  request.representation = rep;
-  request.subjects = o.subjects;
-  request.actions = o.actions;
-  request.val_from = o.val_from;
-  request.val_stride = o.val_stride;
+// The learned root forecaster on the same subjects and actions, its windows from the 50 Hz
+// files (the root increments are per 50 Hz frame); validation on the held-out tails.
+void TrainRoot(const TrainCommandOptions& o, const std::filesystem::path& root,
+               const TrainingDataRequest& request, const std::vector<std::string>& subjects,
+               const WindowOptions& window, PredictorModel* model) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  MotionSet set = LoadMotions(root, subjects, load);
+  if (!request.actions.empty()) {
+    std::erase_if(set.motions, [&](const Motion& m) {
+      return std::find(request.actions.begin(), request.actions.end(), m.id.action) ==
+             request.actions.end();
+    });
+  }
+  const int H = window.num_input_frames, F = window.num_output_frames;
+  const double cut = 1.0 - request.val_fraction;
+  const RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, cut);
+  const RootWindowSet val = BuildRootWindows(set, H, F, 5, cut, 1.0);
+  if (!o.quiet) {
+    std::printf(
+        "train: root: %zu training windows, %zu validation windows (held-out tails, every "
+        "5th frame)\n",
+        train.size(), val.size());
+    std::fflush(stdout);
+  }
+  RootTrainOptions ro;
+  ro.train = o.train;
+  ro.train.max_epochs = o.root_epochs;
+  ro.num_inducing = o.num_inducing;
+  ro.num_latents = o.num_latents;
+  std::function<void(const EpochReport&)> progress;
+  if (!o.quiet) {
+    progress = [](const EpochReport& r) {
+      std::printf("root %s\n", r.BriefReport().c_str());
+      std::fflush(stdout);
+    };
+  }
+  RootTrainResult result = TrainRootModel(ro, train, val, H, F, progress);
+  if (!o.quiet) std::printf("root %s\n", result.summary.BriefReport().c_str());
+  if (result.summary.status == TrainStatus::kFailed) {
+    throw std::runtime_error("root training failed: " + result.summary.message);
+  }
+  model->root = std::move(result.model);
+  if (!o.quiet && val.size() > 0) PrintRootComparison(RootForecaster(*model->root), val);
+}
+
+// The body model: the batched GP on the protocol's training windows, with its provenance.
+PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, TrainOptions train,
+                         const std::filesystem::path& root, const TrainingDataRequest& request,
+                         const WindowOptions& window) {
+  const Protocol protocol = request.protocol;
+  const Representation rep = request.representation;
   const PreparedTrainingData prepared = PrepareTrainingData(root, request);
   if (!o.quiet) {
     std::printf("train: %s, %s, %d groups, %ld training windows from %zu sequences (%s)\n",
@@ -125,6 +180,105 @@ void RunTrainCommand(const TrainCommandOptions& o) {
   model.provenance.best_val_nll = summary.best_val_nll;
   model.provenance.train_seconds = summary.seconds;
   model.provenance.command = o.command_line;
+  return model;
+}
+
+// Per-step calibration on the held-out tails of the training sequences (calibration.h), with
+// the joints and the sphere multiplier of the simulation's regions.
+void Calibrate(const TrainCommandOptions& o, const std::filesystem::path& root,
+               const TrainingDataRequest& request, const std::vector<std::string>& subjects,
+               PredictorModel* model) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  MotionSet set = LoadMotions(root, subjects, load);
+  if (!request.actions.empty()) {
+    std::erase_if(set.motions, [&](const Motion& m) {
+      return std::find(request.actions.begin(), request.actions.end(), m.id.action) ==
+             request.actions.end();
+    });
+  }
+  const CalibrationWindows windows =
+      BuildCalibrationWindows(set, model->window.num_input_frames, model->window.num_output_frames,
+                              1.0 - request.val_fraction, 5);
+  if (windows.size() == 0) {
+    if (!o.quiet) std::printf("train: no held-out windows to calibrate on; not calibrated\n");
+    return;
+  }
+  CalibrationOptions options;
+  options.joints = sim::PartJoints();
+  options.seed = o.train.seed;
+  const auto start = std::chrono::steady_clock::now();
+  model->calibration = FitModelCalibration(*model, windows, options);
+  model->calibration.fitted_on =
+      std::to_string(windows.size()) + " windows of the held-out last " +
+      std::to_string(static_cast<int>(100 * request.val_fraction)) +
+      " % of the training sequences, every 5th frame; the 17 joints of the body parts";
+  if (!o.quiet) {
+    const auto& c = model->calibration;
+    const int F = static_cast<int>(c.feature_scale.size());
+    std::printf(
+        "train: calibrated on %zu held-out windows in %.1f s: feature sd x %.2f / %.2f / "
+        "%.2f, position sd x %.2f / %.2f / %.2f at steps 1 / %d / %d\n",
+        windows.size(),
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+        c.feature_scale[0], c.feature_scale[F / 2 - 1], c.feature_scale[F - 1], c.position_scale[0],
+        c.position_scale[F / 2 - 1], c.position_scale[F - 1], F / 2, F);
+    std::fflush(stdout);
+  }
+}
+
+void RunTrainCommand(const TrainCommandOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  const Protocol protocol = StringToProtocol(o.protocol);
+  const Representation rep = StringToRepresentation(o.representation);
+  GpConfig config;
+  const WindowOptions window = DefaultWindowOptions(protocol);
+  config.input_size = window.num_input_frames;
+  config.output_size = window.num_output_frames;
+  config.num_inducing = o.num_inducing;
+  config.num_latents = o.num_latents;
+  config.linear_term = !o.no_linear;
+  config.shared_inducing = !o.per_latent_inducing;
+  if (!StringToGpKernel(o.kernel, &config.kernel)) {
+    throw InputError("--kernel '" + o.kernel + "' is not one of matern32, matern52, rbf");
+  }
+  TrainOptions train = o.train;
+  // Short runs (tests, slices) keep a warm-up shorter than the run itself.
+  train.warmup_epochs = std::min(train.warmup_epochs, train.max_epochs - 1);
+  std::string error;
+  if (!config.IsValid(&error)) throw InputError(error);
+  if (!train.IsValid(&error)) throw InputError(error);
+
+  const auto root = ResolveDataRoot(o.data);
+  TrainingDataRequest request;
+  request.protocol = protocol;
+  request.representation = rep;
+  request.subjects = o.subjects;
+  request.actions = o.actions;
+  request.val_from = o.val_from;
+  request.val_stride = o.val_stride;
+  PredictorModel model;
+  if (o.body_from.empty()) {
+    model = TrainBody(o, config, train, root, request, window);
+  } else {
+    // Keep a trained body; only the root (and what follows) is trained again.
+    model = LoadPredictorModel(o.body_from);
+    if (model.provenance.protocol != ProtocolToString(protocol)) {
+      throw InputError(o.body_from, 0,
+                       "was trained for protocol " + model.provenance.protocol + ", not " +
+                           ProtocolToString(protocol));
+    }
+    model.root.reset();
+    model.calibration = {};
+    // A model retrained this way again keeps its body's command once.
+    const std::string marker = "; root and calibration: ";
+    std::string& command = model.provenance.command;
+    if (const auto at = command.find(marker); at != std::string::npos) command.resize(at);
+    command += marker + o.command_line;
+    if (!o.quiet) std::printf("train: body model from %s\n", o.body_from.c_str());
+  }
+  if (!o.no_root) TrainRoot(o, root, request, model.provenance.training_subjects, window, &model);
+  if (!o.no_calibration) Calibrate(o, root, request, model.provenance.training_subjects, &model);
   SavePredictorModel(model, o.out);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -182,6 +336,16 @@ void SetupTrainCommand(CLI::App& app) {
   cmd->add_option("--seed", o->train.seed, "Random seed (shuffling, initialisation)")
       ->capture_default_str();
   cmd->add_option("--threads", o->train.num_threads, "OpenMP threads (0 = all cores)")
+      ->capture_default_str();
+  cmd->add_flag("--no-root", o->no_root,
+                "Do not train the learned root (global motion) forecaster");
+  cmd->add_option("--body-from", o->body_from,
+                  "Take the body model from this model file instead of training it (train the "
+                  "root forecaster and the calibration only)");
+  cmd->add_flag("--no-calibration", o->no_calibration,
+                "Do not fit the per-step calibration factors on the held-out windows");
+  cmd->add_option("--root-epochs", o->root_epochs, "Maximum epochs of the root forecaster")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, cmd]() {

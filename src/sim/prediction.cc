@@ -20,7 +20,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kRootVelocityWindow = 5;
 constexpr double kHorizons[] = {0.4, 1.0, 2.0};
 
-/// The distinct joints of HumanPartTable (17), in table order.
+}  // namespace
+
 const std::vector<int>& PartJoints() {
   static const std::vector<int> joints = [] {
     std::vector<int> out;
@@ -33,8 +34,6 @@ const std::vector<int>& PartJoints() {
   }();
   return joints;
 }
-
-}  // namespace
 
 std::filesystem::path DefaultModelPath() {
   return std::filesystem::path(FORESIGHT_MODELS_DIR) / "p1_6d.fsgp";
@@ -173,6 +172,13 @@ std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules) 
   return out;
 }
 
+void ScalePositionSpread(std::span<const double> scale, Occupancy* occupancy) {
+  for (int k = 1; k <= occupancy->num_steps() && k <= static_cast<int>(scale.size()); ++k) {
+    occupancy->sigma_p_HJ[k] *= scale[k - 1];
+    for (auto& cov : occupancy->cov_p_HJ[k]) cov *= scale[k - 1] * scale[k - 1];
+  }
+}
+
 std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index) {
   // splitmix64 of the seed, then of the index mixed in.
   return SplitMix64(SplitMix64(scenario_seed) ^ static_cast<std::uint64_t>(update_index));
@@ -186,6 +192,10 @@ HumanPredictor::HumanPredictor(MotionPredictor predictor, const PredictorOptions
   FORESIGHT_THROW_UNLESS(options.samples >= 1, "PredictorOptions::samples must be >= 1");
   FORESIGHT_THROW_UNLESS(options.root_acceleration_sd >= 0.0,
                          "PredictorOptions::root_acceleration_sd must be >= 0");
+  const auto& root = predictor_.model().root;
+  FORESIGHT_THROW_UNLESS(options.root_model != "learned" || root.has_value(),
+                         "predictor.root_model is 'learned' but the model has no root forecaster");
+  if (root.has_value() && options.root_model != "constant_velocity") root_.emplace(*root);
 }
 
 PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
@@ -202,16 +212,16 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   std::vector<Eigen::Isometry3d> past_X_WH;
   RootMotionOptions root;
   root.velocity_window = kRootVelocityWindow;
-  root.acceleration_sd = options_.root_acceleration_sd;
+  root.acceleration_sd = options_.root_motion ? options_.root_acceleration_sd : 0.0;
   root.pose_dt = HumanReplay::kKeyframeDt;
   root.up = Eigen::Vector3d::UnitZ();
+  const int num_poses = root_ ? root_->num_past_poses() : kRootVelocityWindow + 1;
   HumanPose pose;
-  const int oldest = options_.root_motion ? std::max(0, keyframe - kRootVelocityWindow) : keyframe;
+  const int oldest = options_.root_motion ? std::max(0, keyframe - num_poses + 1) : keyframe;
   for (int k = oldest; k <= keyframe; ++k) {
     replay.CalcKeyframePose(k, &pose);
     past_X_WH.push_back(pose.X_WH);
   }
-  if (!options_.root_motion) root.acceleration_sd = 0.0;
 
   const auto start = Clock::now();
   const Forecast forecast = predictor_.CalcForecast(past);
@@ -219,8 +229,17 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   sampling.num_samples = options_.samples;
   sampling.mode = options_.sampling;
   sampling.seed = seed;
-  const Occupancy occupancy_H = predictor_.CalcOccupancy(forecast, past.rightCols(1), sampling);
-  out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
+  const Occupancy occupancy_H =
+      options_.occupancy == "sampled"
+          ? predictor_.CalcOccupancy(forecast, past.rightCols(1), sampling)
+          : predictor_.CalcOccupancyLinearized(forecast, past.rightCols(1));
+  if (root_ && options_.root_motion) {
+    const Forecast root_forecast = root_->CalcForecast(past_X_WH, root.up);
+    out.occupancy_W = ApplyRootForecast(occupancy_H, root_forecast, past_X_WH.back(), root.up);
+  } else {
+    out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
+  }
+  ScalePositionSpread(predictor_.model().calibration.position_scale, &out.occupancy_W);
   out.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   out.regions = CalcPredictedRegions(out.occupancy_W, regions_);
   return out;
@@ -233,11 +252,13 @@ PredictionMetrics::PredictionMetrics(const PredictorOptions& options, std::strin
     : duration_(duration) {
   summary_.forecaster = options.forecaster;
   summary_.model = std::move(model_path);
+  summary_.occupancy = options.occupancy;
   summary_.samples = options.samples;
   summary_.sampling = options.sampling;
   summary_.update_period = options.update_period;
   summary_.kappa = options.kappa;
   summary_.root_motion = options.root_motion;
+  summary_.root_model = options.root_motion ? "constant_velocity" : "frozen";
   for (double h : kHorizons) {
     HorizonMetrics m;
     m.horizon = h;
@@ -305,11 +326,13 @@ nlohmann::json PredictionSummary::ToJson() const {
     return j;
   }
   j["model"] = model;
+  j["occupancy"] = occupancy;
   j["samples"] = samples;
   j["sampling"] = SamplingModeToString(sampling);
   j["update_period"] = update_period;
   j["kappa"] = kappa;
   j["root_motion"] = root_motion;
+  j["root_model"] = root_model;
   j["num_updates"] = num_updates;
   j["latency_ms"] = {
       {"mean", latency_ms_mean}, {"median", latency_ms_median}, {"max", latency_ms_max}};

@@ -2,9 +2,9 @@
 #include "foresight/sim/replay.h"
 
 #include <cmath>
-#include <numbers>
 
 #include "foresight/predictor/error.h"
+#include "foresight/predictor/root_trajectory.h"
 #include "foresight/predictor/rotation.h"
 #include "foresight/sim/humanoid.h"
 #include "foresight/sim/mujoco_eigen.h"
@@ -16,10 +16,6 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
-
-/// Heading of a root orientation G (archive frame): the angle of its forward axis G e_z in the
-/// horizontal x-z plane, measured about +y from +z.
-double HeadingOf(const Matrix3d& G) { return std::atan2(G(0, 2), G(2, 2)); }
 
 Matrix3d RotY(double angle) {
   return Eigen::AngleAxisd(angle, Vector3d::UnitY()).toRotationMatrix();
@@ -63,24 +59,9 @@ HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
                          std::to_string(start_frame) + " needs frame " +
                          std::to_string(last_frame));
   }
-  // Root motion, integrated at 50 Hz from the start frame (MA revert_coordinate_space, in column
-  // form): G_f = G_{f-1} ExpmapToRotation(r0_f), T_f = T_{f-1} + G_{f-1} inc_f. The start frame's
-  // own increment refers to the frame before the clip, so the clip starts at G = I, T = 0.
-  Matrix3d G = Matrix3d::Identity();
-  Vector3d T = Vector3d::Zero();
-  double heading_prev = 0.0, unwrapped = 0.0;
-  for (int f = start_frame; f <= last_frame; ++f) {
-    if (f > start_frame) {
-      const Matrix3d G_prev = G;
-      G = G_prev * ExpmapToRotation(motion.values.col(f).segment<3>(3));
-      T += G_prev * (motion.values.col(f).head<3>() / 1000.0);  // mm -> m, once
-      const double heading = HeadingOf(G);
-      double delta = heading - heading_prev;
-      delta -= 2 * std::numbers::pi * std::round(delta / (2 * std::numbers::pi));
-      unwrapped += delta;
-      heading_prev = heading;
-    }
-    if ((f - start_frame) % 2 != 0) continue;
+  // Root motion at 50 Hz from the start frame; the clip starts at G = I, T = 0.
+  const RootTrajectory root = IntegrateRootTrajectory(motion.values, start_frame, last_frame);
+  for (int f = start_frame; f <= last_frame; f += 2) {
     // The archive's Rodrigues matrices (with their float32 epsilon) are kept as they are for
     // keyframes, so keyframe poses equal the predictor's FK; interpolation uses the normalised
     // quaternions (rigid bones in between).
@@ -95,8 +76,9 @@ HumanReplay::HumanReplay(const Motion& motion, int start_frame, double duration,
     keyframe_R_PJ_.push_back(R_PJ);
     keyframe_q_PJ_.push_back(q_PJ);
     if (options.apply_root_motion) {
-      keyframe_heading_.push_back(unwrapped);
-      keyframe_root_T_.push_back(Vector3d(T.x(), 0.0, T.z()));
+      const int i = f - start_frame;
+      keyframe_heading_.push_back(root.heading[i]);
+      keyframe_root_T_.push_back(Vector3d(root.position[i].x(), 0.0, root.position[i].y()));
     } else {
       keyframe_heading_.push_back(0.0);
       keyframe_root_T_.push_back(Vector3d::Zero());

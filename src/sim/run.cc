@@ -119,7 +119,9 @@ nlohmann::json RunSummary::ToJson() const {
   if (forecaster == ForecastSource::kConstantVelocity || forecaster == ForecastSource::kOracle) {
     // PredictionSummary knows only the GP; the baselines have no model, samples or root model.
     p["forecaster"] = ForecastSourceToString(forecaster);
-    for (const char* key : {"model", "samples", "sampling", "root_motion"}) p.erase(key);
+    for (const char* key :
+         {"model", "occupancy", "samples", "sampling", "root_motion", "root_model"})
+      p.erase(key);
   }
   j["prediction"] = p;
   return j;

@@ -93,6 +93,12 @@ RunForecaster::RunForecaster(const Scenario& scenario, const Motion& motion,
 
 RunForecaster::~RunForecaster() = default;
 
+std::string RunForecaster::root_model_name() const {
+  if (gp_ == nullptr) return "";
+  if (!predictor_options_.root_motion) return "frozen";
+  return gp_->uses_learned_root() ? "learned" : "constant_velocity";
+}
+
 PredictionUpdate RunForecaster::Update(int keyframe, std::uint64_t seed) const {
   if (source_ == ForecastSource::kGp) {
     return gp_->Update(*motion_, start_frame_, *replay_, keyframe, seed);

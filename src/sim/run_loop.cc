@@ -363,6 +363,7 @@ RunState::RunState(const Scenario& scenario_in, const RunOptions& options_in)
     metric_options.forecaster = ForecasterKind::kGp;
     prediction_metrics = std::make_unique<PredictionMetrics>(
         metric_options, forecaster->model_path().string(), scenario.data.duration);
+    prediction_metrics->SetRootModel(forecaster->root_model_name());
   }
   log_csv = kLogHeader;
   const int grid = static_cast<int>(std::ceil(scenario.data.duration / kHindsightDt)) + 2;

@@ -183,8 +183,8 @@ const std::vector<std::string> kRobotKeys = {"base_position", "waypoints", "join
 const std::vector<std::string> kRecordingKeys = {"video", "camera",  "width",  "height",
                                                  "fps",   "overlay", "regions"};
 const std::vector<std::string> kPredictorKeys = {
-    "forecaster",    "model", "samples",     "sampling",
-    "update_period", "kappa", "root_motion", "root_acceleration_sd",
+    "forecaster", "model",     "samples",     "sampling",   "update_period",
+    "kappa",      "occupancy", "root_motion", "root_model", "root_acceleration_sd",
     "calibration"};
 // The controller section: the mode plus every SsmOptions field.
 const std::vector<std::string> kSsmDoubleKeys = {
@@ -494,6 +494,24 @@ void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* pr
   if (Reader::Has(node, "root_motion")) {
     predictor->root_motion = r.Bool(node["root_motion"], "predictor.root_motion");
   }
+  if (Reader::Has(node, "occupancy")) {
+    const std::vector<std::string> names = {"linearized", "sampled"};
+    predictor->occupancy =
+        r.Choice<std::string>(node["occupancy"], "predictor.occupancy", names,
+                              [&](const std::string& v, std::string* out) {
+                                *out = v;
+                                return std::find(names.begin(), names.end(), v) != names.end();
+                              });
+  }
+  if (Reader::Has(node, "root_model")) {
+    const std::vector<std::string> names = {"auto", "learned", "constant_velocity"};
+    predictor->root_model =
+        r.Choice<std::string>(node["root_model"], "predictor.root_model", names,
+                              [&](const std::string& v, std::string* out) {
+                                *out = v;
+                                return std::find(names.begin(), names.end(), v) != names.end();
+                              });
+  }
   if (Reader::Has(node, "calibration")) {
     const YAML::Node n = node["calibration"];
     if (!n.IsSequence()) r.Fail(n.Mark(), "'predictor.calibration' must be a list of numbers >= 1");
@@ -705,11 +723,13 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "predictor" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "forecaster" << YAML::Value << ForecasterKindToString(s.predictor.forecaster);
   out << YAML::Key << "model" << YAML::Value << YAML::DoubleQuoted << s.predictor.model;
+  out << YAML::Key << "occupancy" << YAML::Value << s.predictor.occupancy;
   out << YAML::Key << "samples" << YAML::Value << s.predictor.samples;
   out << YAML::Key << "sampling" << YAML::Value << SamplingModeToString(s.predictor.sampling);
   out << YAML::Key << "update_period" << YAML::Value << Num(s.predictor.update_period);
   out << YAML::Key << "kappa" << YAML::Value << Num(s.predictor.kappa);
   out << YAML::Key << "root_motion" << YAML::Value << s.predictor.root_motion;
+  out << YAML::Key << "root_model" << YAML::Value << s.predictor.root_model;
   out << YAML::Key << "root_acceleration_sd" << YAML::Value
       << Num(s.predictor.root_acceleration_sd);
   out << YAML::Key << "calibration" << YAML::Value << YAML::Flow << YAML::BeginSeq;

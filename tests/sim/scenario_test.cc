@@ -106,6 +106,8 @@ TEST(ScenarioTest, MinimalScenarioGetsDefaults) {
   EXPECT_EQ(s.predictor.update_period, 0.04);
   EXPECT_EQ(s.predictor.kappa, 2.80);
   EXPECT_TRUE(s.predictor.root_motion);
+  EXPECT_EQ(s.predictor.root_model, "auto");
+  EXPECT_EQ(s.predictor.occupancy, "linearized");
   EXPECT_EQ(s.predictor.root_acceleration_sd, 0.5);
 }
 
@@ -147,7 +149,8 @@ recording:
 TEST(ScenarioTest, PredictorErrorsNameLineColumnAndKey) {
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sample: 10\n"),
             "12:3: unknown key 'sample' in predictor (known keys: forecaster, model, samples, "
-            "sampling, update_period, kappa, root_motion, root_acceleration_sd, calibration)");
+            "sampling, update_period, kappa, occupancy, root_motion, root_model, "
+            "root_acceleration_sd, calibration)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  forecaster: lstm\n"),
             "12:15: 'predictor.forecaster' = 'lstm'; must be one of gp, none");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  sampling: joint\n"),
@@ -161,6 +164,11 @@ TEST(ScenarioTest, PredictorErrorsNameLineColumnAndKey) {
             "12:10: 'predictor.kappa' = -1 is out of range; must be in (0, 10]");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  root_motion: yes please\n"),
             "12:16: 'predictor.root_motion' must be true or false, got 'yes please'");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  root_model: lstm\n"),
+            "12:15: 'predictor.root_model' = 'lstm'; must be one of auto, learned, "
+            "constant_velocity");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  occupancy: unscented\n"),
+            "12:14: 'predictor.occupancy' = 'unscented'; must be one of linearized, sampled");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "recording:\n  regions: 3\n"),
             "12:12: 'recording.regions' must be true or false, got '3'");
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "predictor: gp\n"),
@@ -437,6 +445,8 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
     EXPECT_EQ(b.predictor.update_period, a.predictor.update_period);
     EXPECT_EQ(b.predictor.kappa, a.predictor.kappa);
     EXPECT_EQ(b.predictor.root_motion, a.predictor.root_motion);
+    EXPECT_EQ(b.predictor.root_model, a.predictor.root_model);
+    EXPECT_EQ(b.predictor.occupancy, a.predictor.occupancy);
     EXPECT_EQ(b.predictor.root_acceleration_sd, a.predictor.root_acceleration_sd);
   }
   // Every predictor key, set away from its default, survives the round trip.
@@ -447,7 +457,9 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
   sampling: independent
   update_period: 0.12
   kappa: 1.5
+  occupancy: sampled
   root_motion: false
+  root_model: constant_velocity
   root_acceleration_sd: 0.125
 recording:
   regions: false
@@ -463,6 +475,8 @@ recording:
   EXPECT_EQ(back.predictor.update_period, 0.12);
   EXPECT_EQ(back.predictor.kappa, 1.5);
   EXPECT_FALSE(back.predictor.root_motion);
+  EXPECT_EQ(back.predictor.occupancy, "sampled");
+  EXPECT_EQ(back.predictor.root_model, "constant_velocity");
   EXPECT_EQ(back.predictor.root_acceleration_sd, 0.125);
   EXPECT_FALSE(back.recording.regions);
   EXPECT_THAT(custom_text, HasSubstr("root_acceleration_sd: 0.125\n"));

@@ -123,6 +123,12 @@ Forecast MotionPredictor::CalcForecastNormalized(
     f.psi.middleCols(static_cast<Eigen::Index>(g) * L, L) = s * p.psi;
     f.noise_var.col(g) = (s * s) * (p.noise_var.array() + p.jitter_y);
   }
+  // The model's per-step calibration scales every group's standard deviation at step k.
+  const std::vector<double>& scale = model_.calibration.feature_scale;
+  for (int k = 0; k < static_cast<int>(scale.size()) && k < F; ++k) {
+    f.psi.row(k) *= scale[k];
+    f.noise_var.row(k) *= scale[k] * scale[k];
+  }
   return f;
 }
 
@@ -408,6 +414,212 @@ Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
       occ.sigma_p_HJ[t + 1].col(j) = cov.diagonal().cwiseSqrt();
     }
   });
+  return occ;
+}
+
+namespace {
+
+// The local rotation R_PJ of one joint's d feature values, and its tangents: the rotation vector
+// omega.col(k) (in P) with dR_PJ / dv_k = [omega.col(k)]x R_PJ. R is DecodeRotation's, so the
+// linearisation point is the sampler's decoding of the same values.
+void DecodeRotationTangents(Representation rep, const double* v, Eigen::Matrix3d* R,
+                            Eigen::Matrix<double, 3, 6>* omega) {
+  *R = DecodeRotation(rep, v);
+  switch (rep) {
+    case Representation::kSixD: {
+      // Gram-Schmidt (SixDToRotation): b1 = c1 / n1, b2 = u / n2 with u = c2 - d b1, d = b1.c2.
+      // Since db_i = omega x b_i, omega = (b3.db2) b1 - (b3.db1) b2 + (b2.db1) b3. c2 only turns
+      // b2 (and b3) about b1; c1 tilts b1, and b2 follows about b1 by the -d/n2 of the tilt
+      // towards b3 that keeps it orthogonal to b1.
+      const Eigen::Vector3d c1(v[0], v[2], v[4]), c2(v[1], v[3], v[5]);
+      const auto b1 = R->col(0), b2 = R->col(1), b3 = R->col(2);
+      const double n1 = c1.norm(), d = b1.dot(c2), n2 = (c2 - d * b1).norm();
+      for (int a = 0; a < 3; ++a) {
+        omega->col(2 * a) = (-d * b3(a) / (n1 * n2)) * b1 - (b3(a) / n1) * b2 + (b2(a) / n1) * b3;
+        omega->col(2 * a + 1) = (b3(a) / n2) * b1;
+      }
+      return;
+    }
+    case Representation::kQuaternion: {
+      // R(q) = R(q / |q|), with dR Rᵀ = [2 vec(dq q*)]x for a unit q; the radial part of dq has
+      // vec(q q*) = 0, so the normalisation only divides by |q|².
+      const double w = v[0];
+      const Eigen::Vector3d u(v[1], v[2], v[3]);
+      const double s = 2.0 / (w * w + u.squaredNorm());
+      omega->col(0) = -s * u;
+      for (int a = 0; a < 3; ++a) {
+        const Eigen::Vector3d e = Eigen::Vector3d::Unit(a);
+        omega->col(a + 1) = s * (w * e + u.cross(e));
+      }
+      return;
+    }
+    case Representation::kExpmap: {
+      // R = exp([phi]x) with phi = -r: dR Rᵀ = [J_l(phi) dphi]x, J_l the left Jacobian
+      // I + beta [phi]x + gamma [phi]x², beta = (1 - cos t) / t², gamma = (t - sin t) / t³.
+      const Eigen::Vector3d r(v[0], v[1], v[2]);
+      const double t2 = r.squaredNorm(), t = std::sqrt(t2);
+      double beta, gamma;
+      if (t < 1e-2) {  // the series (next terms ~ t⁶ / 8!) against t - sin t's cancellation
+        beta = 0.5 - t2 / 24.0 + t2 * t2 / 720.0;
+        gamma = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0;
+      } else {
+        const double h = std::sin(0.5 * t) / t;
+        beta = 2.0 * h * h;
+        gamma = (t - std::sin(t)) / (t2 * t);
+      }
+      Eigen::Matrix3d K;        // [phi]x
+      K << 0.0, r.z(), -r.y(),  //
+          -r.z(), 0.0, r.x(),   //
+          r.y(), -r.x(), 0.0;
+      omega->leftCols<3>() = -(Eigen::Matrix3d::Identity() + beta * K + gamma * (K * K));
+      return;
+    }
+  }
+  FORESIGHT_THROW_UNLESS(false, "representation " + std::to_string(static_cast<int>(rep)) +
+                                    " has no linearisation; use CalcOccupancy (samples)");
+}
+
+// FK at one feature vector with, for every active group g, the rotation vector w_H.col(g) (in
+// H) by which a unit change of the group's feature turns the subtree of joint_[g]: a descendant
+// J moves by w_H.col(g) x (p_HJ - p_H joint_[g]). Allocation-free after construction.
+class LinearizedKinematics {
+ public:
+  explicit LinearizedKinematics(const FeatureNormalization& norm)
+      : rep_(norm.representation),
+        d_(RepresentationSize(norm.representation)),
+        G_(norm.num_groups()),
+        fk_(H36mSkeleton()),
+        w_H_(3, norm.num_groups()) {
+    const Skeleton& sk = H36mSkeleton();
+    std::array<bool, kNumJoints> is_static{}, has_child{};
+    for (int j : StaticJoints()) is_static[j] = true;
+    for (int j = 1; j < kNumJoints; ++j) has_child[sk.parent[j]] = true;
+    R_PJ_.fill(Eigen::Matrix3d::Identity());
+    joint_.resize(G_);
+    component_.resize(G_);
+    for (int g = 0; g < G_; ++g) {
+      joint_[g] = norm.active[g] / d_ + 1;
+      component_[g] = norm.active[g] % d_;
+    }
+    for (int j = 1; j < kNumJoints; ++j) {
+      // Static joints are the identity whatever their values; a leaf's rotation moves no joint.
+      decode_[j] = !is_static[j];
+      moves_[j] = !is_static[j] && has_child[j];
+      for (int i = sk.parent[j]; i >= 0; i = sk.parent[i]) {
+        if (moves_[i]) ancestors_[j].push_back(i);
+      }
+    }
+  }
+
+  void Calc(const Eigen::Ref<const Eigen::VectorXd>& features) {
+    for (int j = 1; j < kNumJoints; ++j) {
+      if (decode_[j]) {
+        DecodeRotationTangents(rep_, features.data() + (j - 1) * d_, &R_PJ_[j], &omega_P_[j]);
+      }
+    }
+    CalcForwardKinematics(H36mSkeleton(), R_PJ_, KinematicsOptions{}, &fk_);
+    const Skeleton& sk = H36mSkeleton();
+    for (int g = 0; g < G_; ++g) {
+      const int j = joint_[g];
+      if (moves_[j]) {
+        w_H_.col(g) = fk_.R_HJ[sk.parent[j]] * omega_P_[j].col(component_[g]);
+      } else {
+        w_H_.col(g).setZero();
+      }
+    }
+  }
+
+  const Eigen::Matrix3Xd& p_HJ() const { return fk_.p_HJ; }
+  const Eigen::Matrix3Xd& w_H() const { return w_H_; }  // (3 x G)
+  int joint(int g) const { return joint_[g]; }
+  // The joints above j whose rotations move j (nearest first).
+  const std::vector<int>& ancestors(int j) const { return ancestors_[j]; }
+  bool moves(int j) const { return moves_[j]; }
+
+ private:
+  Representation rep_;
+  int d_, G_;
+  KinematicsData fk_;
+  Eigen::Matrix3Xd w_H_;
+  std::vector<int> joint_, component_;  // (G) joint 1..31 and component 0..d-1 of group g
+  std::array<Eigen::Matrix3d, kNumJoints> R_PJ_;
+  std::array<Eigen::Matrix<double, 3, 6>, kNumJoints> omega_P_;
+  std::array<bool, kNumJoints> decode_{}, moves_{};
+  std::array<std::vector<int>, kNumJoints> ancestors_;
+};
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& r) {
+  Eigen::Matrix3d S;
+  S << 0.0, -r.z(), r.y(),  //
+      r.z(), 0.0, -r.x(),   //
+      -r.y(), r.x(), 0.0;
+  return S;
+}
+
+}  // namespace
+
+Eigen::MatrixXd CalcJointPositionJacobian(const FeatureNormalization& norm,
+                                          const Eigen::Ref<const Eigen::VectorXd>& features) {
+  FORESIGHT_THROW_UNLESS(features.size() == norm.num_features(),
+                         "features has " + std::to_string(features.size()) +
+                             " entries, the normalisation " + std::to_string(norm.num_features()));
+  LinearizedKinematics lk(norm);
+  lk.Calc(features);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(3 * kNumJoints, norm.num_groups());
+  for (int j = 1; j < kNumJoints; ++j) {
+    for (const int i : lk.ancestors(j)) {
+      const Eigen::Vector3d r = lk.p_HJ().col(j) - lk.p_HJ().col(i);
+      for (int g = 0; g < norm.num_groups(); ++g) {
+        if (lk.joint(g) == i) J.block<3, 1>(3 * j, g) = lk.w_H().col(g).cross(r);
+      }
+    }
+  }
+  return J;
+}
+
+Occupancy MotionPredictor::CalcOccupancyLinearized(
+    const Forecast& forecast, const Eigen::Ref<const Eigen::VectorXd>& last_values) const {
+  FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
+  const FeatureNormalization& norm = model_.norm;
+  const int F = forecast.num_steps, G = forecast.num_groups, L = forecast.num_latents;
+  Occupancy occ;
+  occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
+  occ.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
+  occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
+  occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
+  // Step marginals only: the occupancy is per step, so psi's correlation across steps is unused.
+  Eigen::MatrixXd var(F, G);
+  for (int g = 0; g < G; ++g) {
+    const auto P = forecast.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
+    var.col(g) = P.rowwise().squaredNorm() + forecast.noise_var.col(g);
+  }
+  LinearizedKinematics lk(norm);
+  Eigen::VectorXd features = norm.feature_mean;
+  std::array<Eigen::Matrix3d, kNumJoints> M;  // sum over joint i's groups of var w wᵀ
+  for (int t = 0; t < F; ++t) {
+    for (int g = 0; g < G; ++g) features(norm.active[g]) = forecast.mean(t, g);
+    lk.Calc(features);
+    occ.mean_p_HJ[t + 1] = lk.p_HJ();
+    // J diag(var) Jᵀ per joint without forming J: the columns of joint i's groups are
+    // w x r = -[r]x w with one r = p_HJ - p_HI for all of them, so their sum is
+    // [r]x M_i [r]xᵀ, M_i = sum var w wᵀ: 3 x 3 work per (joint, ancestor) instead of per group.
+    for (auto& m : M) m.setZero();
+    for (int g = 0; g < G; ++g) {
+      const auto w = lk.w_H().col(g);
+      M[lk.joint(g)].noalias() += var(t, g) * (w * w.transpose());
+    }
+    for (int j = 1; j < kNumJoints; ++j) {
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (const int i : lk.ancestors(j)) {
+        const Eigen::Matrix3d S = Skew(lk.p_HJ().col(j) - lk.p_HJ().col(i));
+        cov.noalias() += S * M[i] * S.transpose();
+      }
+      // Rounding leaves S M Sᵀ asymmetric in the last bit; consumers may take a Cholesky.
+      cov = 0.5 * (cov + cov.transpose()).eval();
+      occ.cov_p_HJ[t + 1][j] = cov;
+      occ.sigma_p_HJ[t + 1].col(j) = cov.diagonal().cwiseSqrt();
+    }
+  }
   return occ;
 }
 

@@ -3,12 +3,14 @@
 
 #include <zlib.h>
 
+#include <cmath>
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <string_view>
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/predictor/root_forecast.h"
 
 namespace foresight {
 
@@ -60,6 +62,32 @@ Eigen::VectorXd GetVector(const json& j, const char* key, const std::filesystem:
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
 
+json MatrixToJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    rows.push_back(std::vector<double>(m.cols()));
+    for (Eigen::Index c = 0; c < m.cols(); ++c) rows.back()[c] = m(r, c);
+  }
+  return rows;
+}
+
+Eigen::MatrixXd GetMatrix(const json& j, const char* key, const std::filesystem::path& path,
+                          const std::string& where) {
+  const auto rows = Get<std::vector<std::vector<double>>>(j, key, path, where);
+  const Eigen::Index cols = rows.empty() ? 0 : static_cast<Eigen::Index>(rows[0].size());
+  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), cols);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    if (static_cast<Eigen::Index>(rows[r].size()) != cols) {
+      throw InputError(path, 0,
+                       "field '" + where + "." + key + "' row " + std::to_string(r) + " has " +
+                           std::to_string(rows[r].size()) + " entries, row 0 has " +
+                           std::to_string(cols));
+    }
+    for (Eigen::Index c = 0; c < cols; ++c) m(static_cast<Eigen::Index>(r), c) = rows[r][c];
+  }
+  return m;
+}
+
 GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
   GpConfig c;
   c.input_size = Get<int>(j, "input_size", path, "config");
@@ -82,6 +110,55 @@ GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
   c.cholesky_max_retries = Get<int>(j, "cholesky_max_retries", path, "config");
   std::string error;
   if (!c.IsValid(&error)) throw InputError(path, 0, "bad configuration: " + error);
+  return c;
+}
+
+json RootToJson(const RootModel& r) {
+  return {{"config", ConfigToJson(r.params.config())},
+          {"num_past_poses", r.num_past_poses},
+          {"pose_dt", r.pose_dt},
+          {"input_scale", VectorToJson(r.input_scale)},
+          {"output_scale", VectorToJson(r.output_scale)},
+          {"velocity_window", r.velocity_window},
+          {"noise_a", MatrixToJson(r.noise_a)},
+          {"noise_speed", MatrixToJson(r.noise_speed)},
+          {"noise_yaw_rate", MatrixToJson(r.noise_yaw_rate)}};
+}
+
+// The root's fields; its parameters follow the body's in the file's parameter block.
+RootModel RootFromJson(const json& j, const std::filesystem::path& path) {
+  RootModel r;
+  const std::string w = "root";
+  const GpConfig config = ConfigFromJson(Get<json>(j, "config", path, w), path);
+  r.params = GpParameters(config, kNumRootComponents);
+  r.num_past_poses = Get<int>(j, "num_past_poses", path, w);
+  r.pose_dt = Get<double>(j, "pose_dt", path, w);
+  const Eigen::VectorXd in = GetVector(j, "input_scale", path, w);
+  const Eigen::VectorXd out = GetVector(j, "output_scale", path, w);
+  if (in.size() != 3 || out.size() != 3) {
+    throw InputError(path, 0, "root.input_scale and root.output_scale must have 3 entries");
+  }
+  r.input_scale = in;
+  r.output_scale = out;
+  r.velocity_window = Get<int>(j, "velocity_window", path, w);
+  r.noise_a = GetMatrix(j, "noise_a", path, w);
+  r.noise_speed = GetMatrix(j, "noise_speed", path, w);
+  r.noise_yaw_rate = GetMatrix(j, "noise_yaw_rate", path, w);
+  return r;
+}
+
+json CalibrationToJson(const ModelCalibration& c) {
+  return {{"feature_scale", c.feature_scale},
+          {"position_scale", c.position_scale},
+          {"fitted_on", c.fitted_on}};
+}
+
+ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path& path) {
+  ModelCalibration c;
+  const std::string w = "calibration";
+  c.feature_scale = Get<std::vector<double>>(j, "feature_scale", path, w);
+  c.position_scale = Get<std::vector<double>>(j, "position_scale", path, w);
+  c.fitted_on = Get<std::string>(j, "fitted_on", path, w);
   return c;
 }
 
@@ -181,7 +258,27 @@ bool PredictorModel::IsValid(std::string* error) const {
         " differ from the window's H = " + std::to_string(window.num_input_frames) +
         ", F = " + std::to_string(window.num_output_frames);
   } else if (!norm.IsValid(&e)) {
+  } else if (root.has_value() && !root->IsValid(&e)) {
+  } else if (root.has_value() && root->params.config().output_size != c.output_size) {
+    e = "PredictorModel: the root model forecasts " +
+        std::to_string(root->params.config().output_size) + " steps, the body " +
+        std::to_string(c.output_size);
   }
+  auto scale_ok = [&](const std::vector<double>& v, const char* name) {
+    if (!e.empty()) return;
+    if (!v.empty() && static_cast<int>(v.size()) != c.output_size) {
+      e = std::string("PredictorModel: calibration.") + name + " has " + std::to_string(v.size()) +
+          " values; must be 0 or F = " + std::to_string(c.output_size);
+    }
+    for (double x : v) {
+      if (e.empty() && !(x > 0.0 && std::isfinite(x))) {
+        e = std::string("PredictorModel: calibration.") + name + " holds " + std::to_string(x) +
+            "; every factor must be finite and > 0";
+      }
+    }
+  };
+  scale_ok(calibration.feature_scale, "feature_scale");
+  scale_ok(calibration.position_scale, "position_scale");
   if (error != nullptr) *error = e;
   return e.empty();
 }
@@ -189,7 +286,7 @@ bool PredictorModel::IsValid(std::string* error) const {
 void SavePredictorModel(const PredictorModel& model, const std::filesystem::path& path) {
   std::string error;
   FORESIGHT_THROW_UNLESS(model.IsValid(&error), error);
-  const json header = {
+  json header = {
       {"format", "foresight GP motion predictor"},
       {"format_version", kModelFormatVersion},
       {"config", ConfigToJson(model.params.config())},
@@ -204,9 +301,16 @@ void SavePredictorModel(const PredictorModel& model, const std::filesystem::path
       {"norm_std", VectorToJson(model.norm.std)},
       {"feature_mean", VectorToJson(model.norm.feature_mean)},
       {"provenance", ProvenanceToJson(model.provenance)},
+      {"calibration", CalibrationToJson(model.calibration)},
   };
+  if (model.root.has_value()) header["root"] = RootToJson(*model.root);
   const std::string text = header.dump(1);
-  const Eigen::VectorXd& data = model.params.data();
+  Eigen::VectorXd data = model.params.data();
+  if (model.root.has_value()) {
+    const Eigen::VectorXd& r = model.root->params.data();
+    data.conservativeResize(data.size() + r.size());
+    data.tail(r.size()) = r;
+  }
   std::string bytes;
   bytes.reserve(64 + text.size() + sizeof(double) * static_cast<std::size_t>(data.size()));
   bytes.append(kMagic, sizeof(kMagic));
@@ -227,10 +331,12 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
   }
   in.Take(sizeof(kMagic), "magic");
   const auto version = in.Read<std::uint32_t>("format version");
-  if (version != kModelFormatVersion) {
+  if (version < kOldestModelFormatVersion || version > kModelFormatVersion) {
     throw InputError(path, 0,
                      "unsupported format version " + std::to_string(version) +
-                         " (this build reads version " + std::to_string(kModelFormatVersion) + ")");
+                         " (this build reads versions " +
+                         std::to_string(kOldestModelFormatVersion) + " to " +
+                         std::to_string(kModelFormatVersion) + ")");
   }
   const auto n_json = in.Read<std::uint64_t>("header length");
   const std::string_view text = in.Take(n_json, "JSON header");
@@ -266,13 +372,23 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
   const int num_groups = Get<int>(header, "num_groups", path, "");
   if (num_groups < 0) throw InputError(path, 0, "num_groups = " + std::to_string(num_groups));
   model.params = GpParameters(config, num_groups);
-  if (static_cast<std::uint64_t>(model.params.data().size()) != n_params) {
+  if (version >= 2 && header.contains("root")) model.root = RootFromJson(header["root"], path);
+  const std::uint64_t body_params = model.params.data().size();
+  const std::uint64_t root_params = model.root ? model.root->params.data().size() : 0;
+  if (body_params + root_params != n_params) {
     throw InputError(path, 0,
                      "wrong sizes: the configuration needs " +
-                         std::to_string(model.params.data().size()) +
+                         std::to_string(body_params + root_params) +
                          " parameters, the file holds " + std::to_string(n_params));
   }
-  std::memcpy(model.params.data().data(), param_bytes.data(), param_bytes.size());
+  std::memcpy(model.params.data().data(), param_bytes.data(), body_params * sizeof(double));
+  if (model.root) {
+    std::memcpy(model.root->params.data().data(), param_bytes.data() + body_params * sizeof(double),
+                root_params * sizeof(double));
+  }
+  if (version >= 2) {
+    model.calibration = CalibrationFromJson(Get<json>(header, "calibration", path, ""), path);
+  }
 
   model.norm.representation =
       StringToRepresentation(Get<std::string>(header, "representation", path, ""));
@@ -293,7 +409,9 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
   }
   std::string error;
   if (!model.IsValid(&error)) throw InputError(path, 0, "wrong sizes: " + error);
-  if (!model.params.data().allFinite()) throw InputError(path, 0, "parameters hold NaN or Inf");
+  if (!model.params.data().allFinite() || (model.root && !model.root->params.data().allFinite())) {
+    throw InputError(path, 0, "parameters hold NaN or Inf");
+  }
   return model;
 }
 

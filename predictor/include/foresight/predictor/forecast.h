@@ -72,6 +72,17 @@ struct Occupancy {
   double CalcRadius95(int k, int j, double kappa = 2.80) const;
 };
 
+/// The Jacobian of the joint positions with respect to the active features at one feature vector
+/// (D, representation units, e.g. a forecast mean with the pruned features at their constants):
+/// (3·32 x G), entry (3 J + a, g) = d p_HJ(a) / d features(norm.active[g]) [m per feature unit].
+/// Analytic: a feature of joint I turns R_PI by a rotation vector omega (in P), which moves every
+/// descendant J of I by (R_HP omega) x (p_HJ - p_HI); the features of static joints (identity
+/// in FK) and of joints without children have zero columns. For exp-maps the tangent is that of
+/// the exact map (ExactExpmapToRotation), which the decoder's eps changes by O(1e-7 / |r|).
+/// @throws std::invalid_argument if features.size() != norm.num_features().
+Eigen::MatrixXd CalcJointPositionJacobian(const FeatureNormalization& norm,
+                                          const Eigen::Ref<const Eigen::VectorXd>& features);
+
 /// Sampled whole-body futures: (N) x (F) x (3 x 32) joint positions p_HJ [m].
 struct PositionTrajectories {
   std::vector<std::vector<Eigen::Matrix3Xd>> p_HJ;  ///< [sample][step] (3 x 32), steps 1..F
@@ -114,6 +125,22 @@ class MotionPredictor {
   Occupancy CalcOccupancy(const Forecast& forecast,
                           const Eigen::Ref<const Eigen::VectorXd>& last_values,
                           const SamplingOptions& options) const;
+  /// The occupancy of CalcOccupancy without samples, by linearising FK about the forecast mean:
+  /// at step k the active features are independent Gaussians (groups are independent in the
+  /// model) with mean forecast.mean(k-1, g) and variance |psi_g(k-1, :)|² + noise_var(k-1, g);
+  /// the mean positions are the FK of the mean features (pruned ones at their constants) and
+  /// the covariances J diag(var) Jᵀ with J = CalcJointPositionJacobian at them. Step 0 is the
+  /// FK of last_values (99) with covariance 0. Deterministic, 0.27 ms against the 5.3 ms of
+  /// 200 samples (bench/forecast_bench). A first-order expansion misses the inward pull of the
+  /// sampled mean (this mean lies up to 0.35 sampled sigma away over steps 1-10, 0.74 at far
+  /// steps, mostly further out) and the second-order spread along axes the first order does
+  /// not move; its max-axis sigma is 0.93-1.10 of 4000 samples' over steps 1-10 and up to 1.39
+  /// at far steps, on 200 P1 test windows (tests/predictor/forecast/
+  /// occupancy_linearized_test.cc).
+  /// @throws std::invalid_argument if the forecast has another number of groups or
+  /// last_values.size() != 99.
+  Occupancy CalcOccupancyLinearized(const Forecast& forecast,
+                                    const Eigen::Ref<const Eigen::VectorXd>& last_values) const;
   /// Positions p_HJ [m] of the given joints for the draws of SampleFeatures(forecast, options),
   /// straight from the sampler through the vectorised FK of CalcOccupancy, without feature
   /// matrices: out[((n F + t) J + i) 3 + c] = coordinate c of joints[i] in sample n at step

@@ -13,8 +13,10 @@
 // checksum, and names what is wrong. Files are written atomically.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,7 +25,9 @@
 
 namespace foresight {
 
-inline constexpr std::uint32_t kModelFormatVersion = 1;
+inline constexpr std::uint32_t kModelFormatVersion = 2;
+/// Version 1 files (body model only, no calibration) still load.
+inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Where a model came from: enough to reproduce it and to say in every report what it saw.
 struct ModelProvenance {
@@ -40,6 +44,33 @@ struct ModelProvenance {
   std::string command;  ///< the command line that trained it
 };
 
+/// The root model as it is stored in a model file beside the body model.
+struct RootModel {
+  GpParameters params{GpConfig{}, 0};  ///< 3 groups; input_size = 3 (H - 1), output_size = F
+  int num_past_poses = 12;             ///< H: observed poses (the newest included), 25 Hz
+  double pose_dt = 0.04;               ///< [s]
+  Eigen::Vector3d input_scale = Eigen::Vector3d::Ones();   ///< per component [m, m, rad]
+  Eigen::Vector3d output_scale = Eigen::Vector3d::Ones();  ///< per component [m, m, rad]
+  /// (F x 3) variance model per step and component (units², per s² and per (rad/s)²).
+  Eigen::MatrixXd noise_a, noise_speed, noise_yaw_rate;
+  int velocity_window = 5;  ///< intervals over which s and w are measured
+  /// False with *error naming the field.
+  bool IsValid(std::string* error) const;
+};
+
+/// Per-step calibration of a model, fitted on held-out windows (issue 10): empty vectors mean 1.
+struct ModelCalibration {
+  /// (F) multiplies the standard deviation of every group's forecast at step k (mean unchanged);
+  /// MotionPredictor applies it, so every metric and sample sees the calibrated model.
+  std::vector<double> feature_scale;
+  /// (F) multiplies the standard deviations of the joint positions at step k after the root is
+  /// applied (the simulation's occupancy in W), so that 95 % of true joints fall inside the
+  /// spheres of radius 2.80 sigma_max that the regions are built from.
+  std::vector<double> position_scale;
+  std::string fitted_on;  ///< what the factors were fitted on, for reports
+  bool empty() const { return feature_scale.empty() && position_scale.empty(); }
+};
+
 /// Everything a forecast needs: GP parameters, which features they model and how they are
 /// normalised, the window shape, and provenance.
 struct PredictorModel {
@@ -47,8 +78,11 @@ struct PredictorModel {
   FeatureNormalization norm;
   WindowOptions window;
   ModelProvenance provenance;
+  std::optional<RootModel> root;  ///< the learned root forecaster (version 2), if trained
+  ModelCalibration calibration;
 
-  /// Sizes agree: params groups = norm groups, config H/F = window H/F. False with *error.
+  /// Sizes agree: params groups = norm groups, config H/F = window H/F, the root's F and the
+  /// calibration's lengths = F. False with *error.
   bool IsValid(std::string* error) const;
 };
 

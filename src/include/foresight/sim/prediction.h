@@ -17,12 +17,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/motion_io.h"
+#include "foresight/predictor/root_forecast.h"
 #include "foresight/predictor/root_motion.h"
 #include "foresight/sim/replay.h"
 #include "foresight/sim/scenario.h"
@@ -32,6 +34,10 @@ namespace foresight::sim {
 
 /// The committed default model, <source tree>/models/p1_6d.fsgp.
 std::filesystem::path DefaultModelPath();
+
+/// The distinct joints of HumanPartTable (17), in table order: the joints the regions are built
+/// from and the prediction metrics count.
+const std::vector<int>& PartJoints();
 
 /// Where `model` (PredictorOptions::model) is: empty -> DefaultModelPath(); an absolute path as
 /// it is; a relative path against the current directory, then against the source tree (the
@@ -89,6 +95,10 @@ std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules);
 /// A deterministic sampling seed per (scenario seed, update index) (splitmix64 of both).
 std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index);
 
+/// Multiplies sigma (and the covariance by the square) of steps k = 1..min(F, scale.size()) by
+/// scale[k - 1]: a model's position calibration (ModelCalibration::position_scale).
+void ScalePositionSpread(std::span<const double> scale, Occupancy* occupancy);
+
 /// One prediction, all in W.
 struct PredictionUpdate {
   int keyframe = 0;         ///< the newest observed replay keyframe k
@@ -108,16 +118,22 @@ class HumanPredictor {
   const MotionPredictor& predictor() const { return predictor_; }
   const PredictorOptions& options() const { return options_; }
   const PredictedRegionOptions& region_options() const { return regions_; }
+  /// True if the root comes from the model's learned forecaster (options.root_model "learned",
+  /// or "auto" with a model that has one).
+  bool uses_learned_root() const { return root_.has_value(); }
 
   /// Predicts from keyframe k of `replay` (which replays `motion` from start_frame): input
-  /// window BuildInputWindow, CalcForecast, CalcOccupancy with `seed`, then ApplyRootMotion
-  /// with the replay's X_WH of keyframes max(0, k - 5) .. k (options.root_motion; otherwise the
-  /// root stays at keyframe k's pose without added uncertainty) and CalcPredictedRegions.
+  /// window BuildInputWindow, CalcForecast, CalcOccupancy with `seed`, then the root into W
+  /// from the replay's X_WH of the last keyframes (options.root_motion; otherwise the root stays
+  /// at keyframe k's pose without added uncertainty): the model's learned root forecast
+  /// (ApplyRootForecast) or the constant-velocity model (ApplyRootMotion), as uses_learned_root();
+  /// then the model's position calibration and CalcPredictedRegions.
   PredictionUpdate Update(const Motion& motion, int start_frame, const HumanReplay& replay,
                           int keyframe, std::uint64_t seed) const;
 
  private:
   MotionPredictor predictor_;
+  std::optional<RootForecaster> root_;
   PredictorOptions options_;
   PredictedRegionOptions regions_;
 };
@@ -138,12 +154,14 @@ struct HorizonMetrics {
 /// The "prediction" block of summary.json.
 struct PredictionSummary {
   ForecasterKind forecaster = ForecasterKind::kNone;
-  std::string model;  ///< the resolved model path
+  std::string model;      ///< the resolved model path
+  std::string occupancy;  ///< "linearized" or "sampled" (samples, sampling)
   int samples = 0;
   SamplingMode sampling = SamplingMode::kCoherent;
   double update_period = 0.0;  ///< [s]
   double kappa = 0.0;
   bool root_motion = false;
+  std::string root_model;  ///< "learned", "constant_velocity" or "frozen" (root_motion false)
   int num_updates = 0;
   double latency_ms_mean = 0.0, latency_ms_median = 0.0, latency_ms_max = 0.0;
   std::vector<HorizonMetrics> horizons;  ///< 0.4, 1.0, 2.0 s
@@ -161,6 +179,8 @@ class PredictionMetrics {
   PredictionMetrics(const PredictorOptions& options, std::string model_path, double duration);
   /// Adds one update; the truth is the replay's keyframe k + step.
   void Add(const PredictionUpdate& update, const HumanReplay& replay);
+  /// Names the root model in the summary (HumanPredictor::uses_learned_root).
+  void SetRootModel(std::string name) { summary_.root_model = std::move(name); }
   PredictionSummary Summary() const;
 
  private:

@@ -55,6 +55,8 @@ class RunForecaster {
   ForecastSource source() const { return source_; }
   /// The resolved GP model file (empty for the baselines).
   const std::filesystem::path& model_path() const { return model_path_; }
+  /// The GP's root model: "learned", "constant_velocity" or "frozen"; empty for the baselines.
+  std::string root_model_name() const;
 
   /// One update from the newest observed replay keyframe k (time k * 0.04 s): occupancy_W,
   /// regions, latency (wall time of the forecaster's own work [ms]). `seed` is used by the GP.

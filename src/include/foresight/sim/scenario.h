@@ -46,7 +46,9 @@
 //     sampling: coherent              # coherent | independent
 //     update_period: 0.04             # [s], a multiple of control_period, <= 1
 //     kappa: 2.80                     # region radius factor on sigma (safety.md 3.2), (0, 10]
-//     root_motion: true               # constant-velocity root model (root_motion.h)
+//     root_motion: true               # forecast the root's motion (false: frozen)
+//     occupancy: linearized           # linearized | sampled (samples, sampling)
+//     root_model: auto                # auto | learned | constant_velocity (root_motion.h)
 //     root_acceleration_sd: 0.5       # [m/s^2] its unmodelled acceleration, [0, 10]
 //     calibration: []                 # c_k >= 1 on kappa sigma: [] (1), [c] or 50 values
 #pragma once
@@ -113,12 +115,18 @@ struct PredictorOptions {
   /// Model file; empty = the committed default (DefaultModelPath()). A relative path resolves
   /// against the current directory, then against the source tree (ResolveModelPath).
   std::string model;
+  /// "linearized" (CalcOccupancyLinearized, the default: 20x faster, the same coverage) or
+  /// "sampled" (CalcOccupancy from `samples` draws).
+  std::string occupancy = "linearized";
   int samples = 200;                                ///< occupancy samples, [1, 10000]
   SamplingMode sampling = SamplingMode::kCoherent;  ///< how futures are drawn
   double update_period = 0.04;                      ///< [s], multiple of control_period
   double kappa = 2.80;                              ///< safety.md 3.2, (0, 10]
-  bool root_motion = true;                          ///< ApplyRootMotion; false: root frozen
-  double root_acceleration_sd = 0.5;                ///< [m/s^2], [0, 10]
+  bool root_motion = true;                          ///< forecast the root; false: root frozen
+  /// "auto" (the model's learned root forecaster if it has one, else constant velocity),
+  /// "learned" (an error for a model without one) or "constant_velocity" (ApplyRootMotion).
+  std::string root_model = "auto";
+  double root_acceleration_sd = 0.5;  ///< [m/s^2], [0, 10]
   /// Per-step calibration factors c_k >= 1 of the regions (safety.md 3.3): empty (1 at every
   /// step), one value for every step, or one per predicted step.
   std::vector<double> calibration;

@@ -1,0 +1,65 @@
+// Per-step calibration of a trained model on held-out windows (issue 10; safety.md 3.3's c_k,
+// split-conformal style): the factors of ModelCalibration (model_file.h).
+//
+//  - feature_scale[k]: the 95 % quantile over held-out windows and groups of |y - mean| / sd at
+//    step k, divided by 1.96, so that every group's central 95 % interval covers 95 %.
+//  - position_scale[k]: with feature_scale applied and the root carried along (the model's
+//    learned root if it has one, else constant velocity), the 95 % quantile over windows and
+//    joints of |p_true - mean| / sigma_max at step k, divided by kappa = 2.80, so that 95 % of
+//    true joints fall inside the 2.80 sigma_max spheres the simulation's regions are built from.
+//
+//   const CalibrationWindows w = BuildCalibrationWindows(motions_50hz, H, F, 0.9, 5);
+//   model.calibration = FitModelCalibration(model, w, CalibrationOptions{});
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+#include "foresight/predictor/dataset.h"
+#include "foresight/predictor/model_file.h"
+
+namespace foresight {
+
+/// Held-out windows: archive values at 25 Hz (99 x (H + F), the 50 Hz file's even frames) and
+/// the root pose X_AH of each of those frames (root_trajectory.h, archive frame, +y up).
+struct CalibrationWindows {
+  std::vector<Eigen::MatrixXd> values;
+  std::vector<std::vector<Eigen::Isometry3d>> X_AH;
+  std::size_t size() const { return values.size(); }
+};
+
+/// Windows of H + F 25 Hz frames starting at or after start_from_fraction of each 50 Hz motion,
+/// stride 25 Hz frames apart (the tails that training held out).
+CalibrationWindows BuildCalibrationWindows(const MotionSet& motions_50hz, int H, int F,
+                                           double start_from_fraction, int stride);
+
+struct CalibrationOptions {
+  double coverage = 0.95;
+  double kappa = 2.80;  ///< the simulation's sphere multiplier (safety.md 3.2)
+  /// The occupancy as the simulation computes it: linearised (CalcOccupancyLinearized, the
+  /// default) or from num_samples samples with seed + w for window w.
+  bool linearized = true;
+  int num_samples = 200;
+  std::uint64_t seed = 0;
+  std::vector<int> joints;            ///< joints whose coverage counts; empty = all 32
+  double root_acceleration_sd = 0.5;  ///< the constant-velocity root's, for a model without root
+};
+
+/// The factors for model (its own calibration is ignored) from windows.
+/// @throws std::invalid_argument if windows is empty or sizes disagree with the model
+ModelCalibration FitModelCalibration(const PredictorModel& model, const CalibrationWindows& windows,
+                                     const CalibrationOptions& options);
+
+/// Per step k (F values each): the share of held-out feature values inside the model's central
+/// `coverage` interval (mean +- 1.96 sd for 0.95), and of true joints inside the spheres of radius
+/// kappa sigma_max, with the model's own calibration applied (as FitModelCalibration measures).
+struct CalibrationCoverage {
+  std::vector<double> feature, position;
+};
+CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
+                                            const CalibrationWindows& windows,
+                                            const CalibrationOptions& options);
+
+}  // namespace foresight

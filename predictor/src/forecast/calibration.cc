@@ -1,0 +1,177 @@
+// Per-step calibration (calibration.h).
+#include "foresight/predictor/calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <span>
+
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/forecast.h"
+#include "foresight/predictor/kinematics.h"
+#include "foresight/predictor/root_forecast.h"
+#include "foresight/predictor/root_motion.h"
+#include "foresight/predictor/root_trajectory.h"
+#include "foresight/predictor/skeleton.h"
+
+namespace foresight {
+namespace {
+
+/// The q-quantile of v (linear interpolation between order statistics); v is reordered.
+double Quantile(std::vector<double>* v, double q) {
+  FORESIGHT_THROW_UNLESS(!v->empty(), "no values for a quantile");
+  const double pos = q * static_cast<double>(v->size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  std::nth_element(v->begin(), v->begin() + lo, v->end());
+  const double a = (*v)[lo];
+  if (lo + 1 >= v->size()) return a;
+  const double b = *std::min_element(v->begin() + lo + 1, v->end());
+  return a + (pos - lo) * (b - a);
+}
+
+/// The two-sided standard normal quantile of coverage c (1.96 for 0.95), by bisection on erf.
+double NormalQuantile(double c) {
+  double lo = 0.0, hi = 10.0;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erf(mid / std::sqrt(2.0)) < c ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+CalibrationWindows BuildCalibrationWindows(const MotionSet& motions_50hz, int H, int F,
+                                           double start_from_fraction, int stride) {
+  FORESIGHT_THROW_UNLESS(H >= 1 && F >= 1 && stride >= 1, "bad calibration window sizes");
+  CalibrationWindows out;
+  for (const Motion& m : motions_50hz.motions) {
+    if (m.num_frames() < 2) continue;
+    const RootTrajectory root = IntegrateRootTrajectory(m.values, 0, m.num_frames() - 1);
+    const int T = (m.num_frames() + 1) / 2;
+    for (int s = static_cast<int>(std::floor(start_from_fraction * T)); s + H + F <= T;
+         s += stride) {
+      Eigen::MatrixXd values(m.values.rows(), H + F);
+      std::vector<Eigen::Isometry3d> poses(H + F);
+      for (int i = 0; i < H + F; ++i) {
+        values.col(i) = m.values.col(2 * (s + i));
+        poses[i] = root.Pose(2 * (s + i));
+      }
+      out.values.push_back(std::move(values));
+      out.X_AH.push_back(std::move(poses));
+    }
+  }
+  return out;
+}
+
+namespace {
+
+/// Per step k: |y - mean| / sd of every group (features) and |p - mean| / sigma_max of every
+/// counted joint in the frame of the last observed root pose (positions), for model with its
+/// own calibration applied (feature_scale in the forecast, position_scale on the occupancy).
+struct CalibrationRatios {
+  std::vector<std::vector<double>> feature, position;
+};
+
+CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindows& windows,
+                             const CalibrationOptions& options, bool positions) {
+  FORESIGHT_THROW_UNLESS(windows.size() > 0, "no calibration windows");
+  const int H = model.window.num_input_frames, F = model.window.num_output_frames;
+  const int G = model.norm.num_groups();
+  std::vector<int> joints = options.joints;
+  if (joints.empty()) {
+    for (int j = 0; j < kNumJoints; ++j) joints.push_back(j);
+  }
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  const MotionPredictor predictor(model);
+  std::optional<RootForecaster> root;
+  if (model.root.has_value()) root.emplace(*model.root);
+  RootMotionOptions cv;
+  cv.up = up;
+  cv.acceleration_sd = options.root_acceleration_sd;
+  const Skeleton& skeleton = H36mSkeleton();
+  const std::vector<double>& position_scale = model.calibration.position_scale;
+  CalibrationRatios out;
+  out.feature.resize(F);
+  out.position.resize(F);
+  for (std::size_t w = 0; w < windows.size(); ++w) {
+    const Eigen::MatrixXd& v = windows.values[w];
+    const std::vector<Eigen::Isometry3d>& X = windows.X_AH[w];
+    FORESIGHT_THROW_UNLESS(v.cols() == H + F && static_cast<int>(X.size()) == H + F,
+                           "calibration window of the wrong length");
+    const Forecast f = predictor.CalcForecast(v.leftCols(H));
+    const Eigen::MatrixXd truth = EncodeFeatures(model.norm.representation, v.rightCols(F));
+    for (int g = 0; g < G; ++g) {
+      const Eigen::MatrixXd cov = f.CalcCovariance(g);
+      for (int k = 0; k < F; ++k) {
+        const double e = truth(model.norm.active[g], k) - f.mean(k, g);
+        out.feature[k].push_back(std::abs(e) / std::sqrt(cov(k, k)));
+      }
+    }
+    if (!positions) continue;
+    SamplingOptions sampling;
+    sampling.num_samples = options.num_samples;
+    sampling.seed = options.seed + w;
+    const Occupancy occ_H = options.linearized ? predictor.CalcOccupancyLinearized(f, v.col(H - 1))
+                                               : predictor.CalcOccupancy(f, v.col(H - 1), sampling);
+    const std::span<const Eigen::Isometry3d> past(X.data(), H);
+    const Occupancy occ_A =
+        root ? ApplyRootForecast(occ_H, root->CalcForecast(past, up), X[H - 1], up)
+             : ApplyRootMotion(occ_H, past, cv);
+    for (int k = 1; k <= F; ++k) {
+      const double scale =
+          k <= static_cast<int>(position_scale.size()) ? position_scale[k - 1] : 1.0;
+      const Eigen::Matrix3Xd p_HJ = CalcJointPositionsFromArchiveFrame(skeleton, v.col(H - 1 + k));
+      const Eigen::Matrix3Xd p_AJ =
+          (X[H - 1 + k].linear() * p_HJ).colwise() + X[H - 1 + k].translation();
+      for (int j : joints) {
+        const double e = (p_AJ.col(j) - occ_A.mean_p_HJ[k].col(j)).norm();
+        const double sigma = scale * occ_A.sigma_p_HJ[k].col(j).maxCoeff();
+        out.position[k - 1].push_back(e / std::max(sigma, 1e-12));
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ModelCalibration FitModelCalibration(const PredictorModel& model, const CalibrationWindows& windows,
+                                     const CalibrationOptions& options) {
+  PredictorModel m = model;
+  m.calibration = {};
+  const int F = m.window.num_output_frames;
+  ModelCalibration out;
+  // Features first; the positions are then calibrated on the calibrated features.
+  CalibrationRatios r = CalcRatios(m, windows, options, false);
+  const double q = NormalQuantile(options.coverage);
+  for (int k = 0; k < F; ++k)
+    out.feature_scale.push_back(Quantile(&r.feature[k], options.coverage) / q);
+  m.calibration.feature_scale = out.feature_scale;
+  r = CalcRatios(m, windows, options, true);
+  for (int k = 0; k < F; ++k) {
+    out.position_scale.push_back(Quantile(&r.position[k], options.coverage) / options.kappa);
+  }
+  out.fitted_on = std::to_string(windows.size()) + " held-out windows";
+  return out;
+}
+
+CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
+                                            const CalibrationWindows& windows,
+                                            const CalibrationOptions& options) {
+  const CalibrationRatios r = CalcRatios(model, windows, options, true);
+  const double q = NormalQuantile(options.coverage);
+  CalibrationCoverage out;
+  for (std::size_t k = 0; k < r.feature.size(); ++k) {
+    auto share = [](const std::vector<double>& v, double limit) {
+      return static_cast<double>(
+                 std::count_if(v.begin(), v.end(), [&](double x) { return x <= limit; })) /
+             static_cast<double>(v.size());
+    };
+    out.feature.push_back(share(r.feature[k], q));
+    out.position.push_back(share(r.position[k], options.kappa));
+  }
+  return out;
+}
+
+}  // namespace foresight

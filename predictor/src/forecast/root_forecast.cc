@@ -1,0 +1,359 @@
+// The learned root forecast (root_forecast.h).
+#include "foresight/predictor/root_forecast.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/root_trajectory.h"
+
+namespace foresight {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+/// Marginal variance of group g at step k of a forecast: (psi psiᵀ)_kk + noise_var.
+double MarginalVariance(const Forecast& f, int k, int g) {
+  return f.psi.block(k, static_cast<Eigen::Index>(g) * f.num_latents, 1, f.num_latents)
+             .squaredNorm() +
+         f.noise_var(k, g);
+}
+
+/// Weighted least squares for E[y] = A c with c >= 0 (active set: the most negative coefficient
+/// is pinned to 0 until none is negative). A is n x 3.
+Vector3d SolveNonNegative(const Eigen::MatrixX3d& A, const Eigen::VectorXd& y,
+                          const Eigen::VectorXd& w) {
+  std::array<bool, 3> free{true, true, true};
+  for (int iter = 0; iter < 3; ++iter) {
+    std::vector<int> cols;
+    for (int j = 0; j < 3; ++j) {
+      if (free[j]) cols.push_back(j);
+    }
+    Vector3d c = Vector3d::Zero();
+    if (cols.empty()) return c;
+    const int m = static_cast<int>(cols.size());
+    Eigen::MatrixXd N = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(m);
+    for (Eigen::Index n = 0; n < A.rows(); ++n) {
+      for (int i = 0; i < m; ++i) {
+        b(i) += w(n) * A(n, cols[i]) * y(n);
+        for (int j = 0; j < m; ++j) N(i, j) += w(n) * A(n, cols[i]) * A(n, cols[j]);
+      }
+    }
+    N.diagonal().array() += 1e-12 * (N.diagonal().maxCoeff() + 1e-300);
+    const Eigen::VectorXd sol = N.ldlt().solve(b);
+    int worst = -1;
+    for (int i = 0; i < m; ++i) {
+      c(cols[i]) = sol(i);
+      if (sol(i) < 0 && (worst < 0 || sol(i) < c(worst))) worst = cols[i];
+    }
+    if (worst < 0) return c;
+    free[worst] = false;
+  }
+  return Vector3d::Zero();
+}
+
+}  // namespace
+
+const char* RootComponentName(int c) {
+  static constexpr const char* kNames[] = {"forward", "lateral", "yaw"};
+  FORESIGHT_THROW_UNLESS(c >= 0 && c < kNumRootComponents, "root component out of range");
+  return kNames[c];
+}
+
+bool RootModel::IsValid(std::string* error) const {
+  std::string e;
+  const GpConfig& c = params.config();
+  const int F = c.output_size;
+  auto noise_ok = [&](const Eigen::MatrixXd& m) {
+    return m.size() == 0 || (m.rows() == F && m.cols() == kNumRootComponents && m.allFinite() &&
+                             m.minCoeff() >= 0.0);
+  };
+  if (!c.IsValid(&e)) {
+  } else if (params.num_groups() != kNumRootComponents) {
+    e = "RootModel: " + std::to_string(params.num_groups()) + " GP groups; must be 3";
+  } else if (num_past_poses < 2) {
+    e = "RootModel::num_past_poses = " + std::to_string(num_past_poses) + "; must be >= 2";
+  } else if (c.input_size != kNumRootComponents * (num_past_poses - 1)) {
+    e = "RootModel: GP input size " + std::to_string(c.input_size) +
+        " != 3 (H - 1) = " + std::to_string(kNumRootComponents * (num_past_poses - 1));
+  } else if (!(pose_dt > 0) || !std::isfinite(pose_dt)) {
+    e = "RootModel::pose_dt must be finite and > 0";
+  } else if (!(input_scale.array() > 0).all() || !(output_scale.array() > 0).all() ||
+             !input_scale.allFinite() || !output_scale.allFinite()) {
+    e = "RootModel: input_scale and output_scale must be finite and > 0";
+  } else if (!noise_ok(noise_a) || !noise_ok(noise_speed) || !noise_ok(noise_yaw_rate) ||
+             noise_a.size() != noise_speed.size() || noise_a.size() != noise_yaw_rate.size()) {
+    e = "RootModel: the variance model must be empty or three F x 3 matrices of finite values "
+        ">= 0";
+  } else if (velocity_window < 1 || velocity_window >= num_past_poses) {
+    e = "RootModel::velocity_window = " + std::to_string(velocity_window) +
+        "; must be in [1, H - 1]";
+  }
+  if (error != nullptr) *error = e;
+  return e.empty();
+}
+
+RootInput MakeRootInput(const RootModel& model, const Eigen::Ref<const Eigen::Matrix3Xd>& path) {
+  const int H = model.num_past_poses;
+  FORESIGHT_THROW_UNLESS(path.cols() >= H, "the root path has fewer than H poses");
+  RootInput in;
+  in.x.resize(kNumRootComponents * (H - 1));
+  for (int c = 0; c < kNumRootComponents; ++c) {
+    for (int i = 0; i < H - 1; ++i) in.x(c * (H - 1) + i) = path(c, i) / model.input_scale(c);
+  }
+  const int n = model.velocity_window;
+  const double T = n * model.pose_dt;
+  const Eigen::Vector3d back = path.col(H - 1 - n) - path.col(H - 1);
+  in.speed = std::hypot(back(0), back(1)) / T;
+  in.yaw_rate = std::abs(back(2)) / T;
+  return in;
+}
+
+RootForecaster::RootForecaster(RootModel model)
+    : model_(std::move(model)), gp_([this]() -> const GpParameters& {
+        std::string error;
+        FORESIGHT_THROW_UNLESS(model_.IsValid(&error), error);
+        return model_.params;
+      }()) {}
+
+Forecast RootForecaster::CalcGpForecast(const RootInput& input) const {
+  const GpConfig& config = gp_.config();
+  const int F = config.output_size, L = config.num_latents;
+  Forecast f;
+  f.num_groups = kNumRootComponents;
+  f.num_steps = F;
+  f.num_latents = L;
+  f.mean.resize(F, kNumRootComponents);
+  f.psi.resize(F, static_cast<Eigen::Index>(L) * kNumRootComponents);
+  f.noise_var.resize(F, kNumRootComponents);
+  GpPrediction p(config);
+  for (int g = 0; g < kNumRootComponents; ++g) {
+    gp_.Predict(g, input.x, &p);
+    const double s = model_.output_scale(g);
+    f.mean.col(g) = s * p.mean;
+    f.psi.middleCols(static_cast<Eigen::Index>(g) * L, L) = s * p.psi;
+    f.noise_var.col(g) = (s * s) * (p.noise_var.array() + p.jitter_y);
+  }
+  return f;
+}
+
+Forecast RootForecaster::CalcForecastFromPath(
+    const Eigen::Ref<const Eigen::Matrix3Xd>& path) const {
+  const RootInput input = MakeRootInput(model_, path.leftCols(model_.num_past_poses));
+  Forecast f = CalcGpForecast(input);
+  if (model_.noise_a.size() == 0) return f;
+  const double s2 = input.speed * input.speed, w2 = input.yaw_rate * input.yaw_rate;
+  f.noise_var =
+      (model_.noise_a + s2 * model_.noise_speed + w2 * model_.noise_yaw_rate).cwiseMax(1e-12);
+  return f;
+}
+
+Forecast RootForecaster::CalcForecast(std::span<const Eigen::Isometry3d> past_X_OH,
+                                      const Eigen::Vector3d& up) const {
+  FORESIGHT_THROW_UNLESS(!past_X_OH.empty(), "no past root poses");
+  const int H = model_.num_past_poses;
+  const int n = static_cast<int>(past_X_OH.size());
+  std::vector<Eigen::Isometry3d> poses(H);
+  for (int i = 0; i < H; ++i) poses[i] = past_X_OH[std::max(0, n - H + i)];
+  return CalcForecastFromPath(CalcRelativeRootPath(poses, H - 1, up));
+}
+
+Occupancy ApplyRootForecast(const Occupancy& occupancy_H, const Forecast& root,
+                            const Eigen::Isometry3d& X_OH, const Eigen::Vector3d& up) {
+  const int num_steps = static_cast<int>(occupancy_H.mean_p_HJ.size());
+  FORESIGHT_THROW_UNLESS(root.num_groups == kNumRootComponents, "the root forecast needs 3 groups");
+  FORESIGHT_THROW_UNLESS(root.num_steps == num_steps - 1,
+                         "the root forecast has " + std::to_string(root.num_steps) +
+                             " steps, the occupancy " + std::to_string(num_steps - 1));
+  FORESIGHT_THROW_UNLESS(occupancy_H.sigma_p_HJ.size() == occupancy_H.mean_p_HJ.size() &&
+                             occupancy_H.cov_p_HJ.size() == occupancy_H.mean_p_HJ.size(),
+                         "occupancy mean, sigma and cov must have the same number of steps");
+  const HeadingFrame frame = CalcHeadingFrame(X_OH, up);
+  const Matrix3d ff = frame.forward * frame.forward.transpose();
+  const Matrix3d ll = frame.lateral * frame.lateral.transpose();
+  Occupancy out;
+  out.dt = occupancy_H.dt;
+  out.mean_p_HJ.resize(num_steps);
+  out.sigma_p_HJ.resize(num_steps);
+  out.cov_p_HJ.resize(num_steps);
+  for (int k = 0; k < num_steps; ++k) {
+    const Eigen::Matrix3Xd& mean_HJ = occupancy_H.mean_p_HJ[k];
+    const int num_joints = static_cast<int>(mean_HJ.cols());
+    FORESIGHT_THROW_UNLESS(occupancy_H.sigma_p_HJ[k].cols() == num_joints &&
+                               static_cast<int>(occupancy_H.cov_p_HJ[k].size()) == num_joints,
+                           "occupancy step " + std::to_string(k) + " has inconsistent sizes");
+    Matrix3d R_k = X_OH.linear();
+    Vector3d p_k = frame.origin;
+    Matrix3d root_cov = Matrix3d::Zero();
+    double yaw_var = 0.0;
+    if (k >= 1) {
+      R_k = Eigen::AngleAxisd(root.mean(k - 1, 2), up).toRotationMatrix() * R_k;
+      p_k += root.mean(k - 1, 0) * frame.forward + root.mean(k - 1, 1) * frame.lateral;
+      root_cov = MarginalVariance(root, k - 1, 0) * ff + MarginalVariance(root, k - 1, 1) * ll;
+      yaw_var = MarginalVariance(root, k - 1, 2);
+    }
+    out.mean_p_HJ[k].resize(3, num_joints);
+    out.sigma_p_HJ[k].resize(3, num_joints);
+    out.cov_p_HJ[k].resize(num_joints);
+    for (int j = 0; j < num_joints; ++j) {
+      const Vector3d r = R_k * mean_HJ.col(j);
+      out.mean_p_HJ[k].col(j) = p_k + r;
+      const Vector3d t = up.cross(r);
+      Matrix3d cov = R_k * occupancy_H.cov_p_HJ[k][j] * R_k.transpose() + root_cov +
+                     yaw_var * t * t.transpose();
+      cov = 0.5 * (cov + cov.transpose()).eval();
+      out.cov_p_HJ[k][j] = cov;
+      out.sigma_p_HJ[k].col(j) = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Training
+
+RootWindowSet BuildRootWindows(const MotionSet& motions_50hz, int H, int F, int stride,
+                               double start_from_fraction, double end_before_fraction) {
+  FORESIGHT_THROW_UNLESS(H >= 2 && F >= 1 && stride >= 1, "bad root window sizes");
+  FORESIGHT_THROW_UNLESS(0.0 <= start_from_fraction && start_from_fraction < end_before_fraction &&
+                             end_before_fraction <= 1.0,
+                         "bad root window fractions");
+  RootWindowSet out;
+  const Vector3d up = Vector3d::UnitY();  // the archive's vertical
+  for (int s_idx = 0; s_idx < motions_50hz.num_sequences(); ++s_idx) {
+    const Motion& m = motions_50hz.motions[s_idx];
+    if (m.num_frames() < 2) continue;
+    const RootTrajectory root = IntegrateRootTrajectory(m.values, 0, m.num_frames() - 1);
+    const int T = (m.num_frames() + 1) / 2;  // the 25 Hz frames 0, 2, 4, ... as LoadMotions keeps
+    const int first = static_cast<int>(std::floor(start_from_fraction * T));
+    const int limit = static_cast<int>(std::floor(end_before_fraction * T));
+    std::vector<Eigen::Isometry3d> poses(H + F);
+    for (int s = first; s + H + F <= limit; s += stride) {
+      for (int i = 0; i < H + F; ++i) poses[i] = root.Pose(2 * (s + i));
+      out.paths.push_back(CalcRelativeRootPath(poses, H - 1, up));
+      out.sequence.push_back(s_idx);
+      out.start.push_back(s);
+    }
+  }
+  return out;
+}
+
+GpTrainingData ToRootTrainingData(const RootModel& model, const RootWindowSet& windows) {
+  const int H = model.num_past_poses, F = model.params.config().output_size;
+  const int D = kNumRootComponents * (H - 1), chunk = D + F;
+  GpTrainingData data;
+  data.input_size = D;
+  data.output_size = F;
+  data.series.resize(kNumRootComponents, static_cast<Eigen::Index>(chunk) * windows.size());
+  for (std::size_t w = 0; w < windows.size(); ++w) {
+    const Eigen::Matrix3Xd& path = windows.paths[w];
+    FORESIGHT_THROW_UNLESS(path.cols() == H + F, "root window of the wrong length");
+    const RootInput in = MakeRootInput(model, path);
+    const Eigen::Index offset = static_cast<Eigen::Index>(w) * chunk;
+    for (int g = 0; g < kNumRootComponents; ++g) {
+      data.series.row(g).segment(offset, D) = in.x.transpose().cast<float>();
+      data.series.row(g).segment(offset + D, F) =
+          (path.row(g).segment(H, F) / model.output_scale(g)).cast<float>();
+    }
+    data.window_starts.push_back(offset);
+  }
+  return data;
+}
+
+RootTrainResult TrainRootModel(const RootTrainOptions& options, const RootWindowSet& train,
+                               const RootWindowSet& val, int H, int F,
+                               const std::function<void(const EpochReport&)>& progress) {
+  if (train.size() == 0) throw InputError("no root training windows (sequences too short?)");
+  RootTrainResult result;
+  RootModel& model = result.model;
+  model.num_past_poses = H;
+  // Scales: root mean squares over the training windows (the components are centred at 0 by
+  // construction at the reference pose).
+  Eigen::Vector3d in_ss = Eigen::Vector3d::Zero(), out_ss = Eigen::Vector3d::Zero();
+  for (const auto& path : train.paths) {
+    in_ss += path.leftCols(H - 1).rowwise().squaredNorm();
+    out_ss += path.rightCols(F).rowwise().squaredNorm();
+  }
+  const double n = static_cast<double>(train.size());
+  model.input_scale = (in_ss / (n * (H - 1))).cwiseSqrt().cwiseMax(1e-6);
+  model.output_scale = (out_ss / (n * F)).cwiseSqrt().cwiseMax(1e-6);
+
+  GpConfig config;
+  config.input_size = kNumRootComponents * (H - 1);
+  config.output_size = F;
+  config.num_latents = options.num_latents;
+  config.num_inducing = options.num_inducing;
+  model.params = GpParameters(config, kNumRootComponents);
+  const GpTrainingData train_data = ToRootTrainingData(model, train);
+  const GpTrainingData val_data = ToRootTrainingData(model, val);
+  TrainOptions to = options.train;
+  to.warmup_epochs = std::min(to.warmup_epochs, to.max_epochs - 1);
+  InitializeGpParameters(to, train_data, &model.params);
+  if (val_data.num_windows() > 0) {
+    to.validation_nll = [&](const GpParameters& p) {
+      return CalcMeanNll(p, val_data, to.num_threads);
+    };
+  } else {
+    to.validation_nll = {};
+  }
+  to.progress = progress;
+  result.summary = Train(to, train_data, &model.params);
+  result.num_training_windows = static_cast<long>(train.size());
+  result.num_validation_windows = static_cast<long>(val.size());
+  if (result.summary.status == TrainStatus::kFailed) return result;
+  if (val.size() > 0) model = FitRootNoiseModel(RootForecaster(model), val);
+  return result;
+}
+
+RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSet& windows) {
+  RootModel model = forecaster.model();
+  const int H = model.num_past_poses, F = forecaster.num_steps();
+  const Eigen::Index n = static_cast<Eigen::Index>(windows.size());
+  FORESIGHT_THROW_UNLESS(n >= 3, "the variance model needs at least 3 windows");
+  // Per window: covariates, and per step and component the residual and the latent variance.
+  Eigen::MatrixX3d A(n, 3);
+  std::vector<Eigen::MatrixXd> r2(kNumRootComponents, Eigen::MatrixXd(n, F));
+  std::vector<Eigen::MatrixXd> latent(kNumRootComponents, Eigen::MatrixXd(n, F));
+  for (Eigen::Index w = 0; w < n; ++w) {
+    const Eigen::Matrix3Xd& path = windows.paths[w];
+    const RootInput in = MakeRootInput(model, path);
+    const Forecast f = forecaster.CalcGpForecast(in);
+    A.row(w) << 1.0, in.speed * in.speed, in.yaw_rate * in.yaw_rate;
+    for (int g = 0; g < kNumRootComponents; ++g) {
+      for (int k = 0; k < F; ++k) {
+        const double r = path(g, H + k) - f.mean(k, g);
+        r2[g](w, k) = r * r;
+        latent[g](w, k) = MarginalVariance(f, k, g) - f.noise_var(k, g);
+      }
+    }
+  }
+  model.noise_a.resize(F, kNumRootComponents);
+  model.noise_speed.resize(F, kNumRootComponents);
+  model.noise_yaw_rate.resize(F, kNumRootComponents);
+  for (int g = 0; g < kNumRootComponents; ++g) {
+    for (int k = 0; k < F; ++k) {
+      const Eigen::VectorXd y = r2[g].col(k) - latent[g].col(k);
+      // Start from the constant fit; then weights 1 / var² (Var[r²] = 2 var² for a Gaussian).
+      // A floor on the variance in the weights keeps windows with an almost exact forecast
+      // (a person at rest) from taking all the weight.
+      const double floor = std::max(1e-3 * std::abs(y.mean()), 1e-12);
+      Vector3d c(std::max(y.mean(), 1e-10), 0.0, 0.0);
+      Eigen::VectorXd wts(n);
+      for (int iter = 0; iter < 8; ++iter) {
+        const Eigen::VectorXd var = (latent[g].col(k) + A * c).cwiseMax(floor);
+        wts = var.array().square().inverse();
+        c = SolveNonNegative(A, y, wts);
+        c(0) = std::max(c(0), 1e-10);
+      }
+      model.noise_a(k, g) = c(0);
+      model.noise_speed(k, g) = c(1);
+      model.noise_yaw_rate(k, g) = c(2);
+    }
+  }
+  return model;
+}
+
+}  // namespace foresight

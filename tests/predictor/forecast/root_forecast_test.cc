@@ -1,0 +1,364 @@
+// Tests the learned root forecast (root_trajectory.h, root_forecast.h), model files of version 2
+// (root and calibration) and the per-step calibration (calibration.h): integration against a
+// closed-form turning walk, frames against known rotations, the root's occupancy against its
+// definition, the variance model against synthetic data with a known variance, training on a
+// real slice against constant velocity, version 1 files, and calibrated coverage.
+#include "foresight/predictor/root_forecast.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <random>
+
+#include "common/random_model.h"
+#include "common/test_util.h"
+#include "foresight/predictor/calibration.h"
+#include "foresight/predictor/dataset.h"
+#include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
+#include "foresight/predictor/model_file.h"
+#include "foresight/predictor/root_trajectory.h"
+#include "foresight/predictor/rotation.h"
+
+namespace foresight {
+namespace {
+
+using Eigen::Isometry3d;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+constexpr double kPi = std::numbers::pi;
+
+Matrix3d RotY(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
+
+// A walk that turns at a constant rate: per 50 Hz frame, the root turns by w about +y and moves
+// v mm along its own +z.
+Eigen::MatrixXd TurningWalk(int frames, double w, double v_mm) {
+  Eigen::MatrixXd values = Eigen::MatrixXd::Zero(99, frames);
+  for (int f = 1; f < frames; ++f) {
+    values(2, f) = v_mm;
+    values(4, f) = w;
+  }
+  return values;
+}
+
+TEST(RootTrajectoryTest, IntegratesATurningWalkInClosedForm) {
+  const double w = 0.05, v = 20.0;  // 2.5 rad/s, 1 m/s at 50 Hz
+  const RootTrajectory root = IntegrateRootTrajectory(TurningWalk(200, w, v), 0, 199);
+  ASSERT_EQ(root.size(), 200);
+  // The archive's exp-map of (0, w, 0) is a turn about +y by phi = -w (its Rodrigues convention,
+  // rotation.h); frame f's increment is taken in the frame before it:
+  // heading_n = n phi, T_n = sum_{i<n} R1^i (0, 0, v).
+  const Matrix3d R1 = ExpmapToRotation(Vector3d(0, w, 0));
+  const double phi = std::atan2(R1(0, 2), R1(2, 2));
+  EXPECT_NEAR(std::abs(phi), w, 1e-6);
+  Vector3d T = Vector3d::Zero();
+  Matrix3d G = Matrix3d::Identity();
+  for (int n = 0; n < 200; ++n) {
+    if (n == 1 || n == 7 || n == 100 || n == 199) {
+      EXPECT_NEAR(root.heading[n], n * phi, 1e-9) << n;  // unwrapped past pi (|n phi| up to 9.95)
+      EXPECT_NEAR(root.position[n].x(), T.x(), 1e-12) << n;
+      EXPECT_NEAR(root.position[n].y(), T.z(), 1e-12) << n;
+    }
+    T += G * Vector3d(0, 0, v / 1000.0);
+    G = G * R1;
+  }
+  EXPECT_EQ(root.heading[0], 0.0);
+  const Isometry3d X = root.Pose(100);
+  EXPECT_TRUE(X.linear().isApprox(RotY(root.heading[100]), 1e-12));
+  EXPECT_EQ(X.translation().y(), 0.0);
+  EXPECT_THROW(IntegrateRootTrajectory(TurningWalk(10, w, v), 5, 10), std::invalid_argument);
+}
+
+TEST(RootTrajectoryTest, RelativePathInAZUpWorldWithKnownRotations) {
+  // The simulation's convention: X_WH = R_WA RotY(heading), archive z -> world x, y -> z.
+  Matrix3d R_WA0;
+  R_WA0 << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  const double yaw0 = 0.7;
+  const Matrix3d R_WA = Eigen::AngleAxisd(yaw0, Vector3d::UnitZ()).toRotationMatrix() * R_WA0;
+  std::vector<Isometry3d> poses;
+  for (int i = 0; i < 4; ++i) {
+    Isometry3d X = Isometry3d::Identity();
+    X.linear() = R_WA * RotY(0.3 * i);
+    X.translation() = Vector3d(1.0 + 0.5 * i, -2.0, 0.9);  // moving along world +x
+    poses.push_back(X);
+  }
+  const Eigen::Matrix3Xd path = CalcRelativeRootPath(poses, 3, Vector3d::UnitZ());
+  // Pose 3 faces world yaw0 + 0.9; pose 0 is 1.5 m behind along world -x.
+  const double heading3 = yaw0 + 0.9;
+  const Vector3d d(-1.5, 0.0, 0.0);
+  const Vector3d forward(std::cos(heading3), std::sin(heading3), 0.0);
+  const Vector3d lateral = Vector3d::UnitZ().cross(forward);
+  EXPECT_NEAR(path(0, 0), forward.dot(d), 1e-12);
+  EXPECT_NEAR(path(1, 0), lateral.dot(d), 1e-12);
+  EXPECT_NEAR(path(2, 0), -0.9, 1e-12);
+  EXPECT_NEAR(path(2, 2), -0.3, 1e-12);
+  EXPECT_EQ(path.col(3), Vector3d::Zero());
+  // Turns beyond pi accumulate one interval at a time.
+  std::vector<Isometry3d> spin(10, Isometry3d::Identity());
+  for (int i = 0; i < 10; ++i) spin[i].linear() = RotY(0.5 * i);
+  EXPECT_NEAR(CalcRelativeRootPath(spin, 0, Vector3d::UnitY())(2, 9), 4.5, 1e-12);
+}
+
+// A root model whose GP forecasts 0 with no latent spread: W = 0 (MakeRootModel's defaults).
+RootModel ZeroRootModel(int H, int F) {
+  RootModel m;
+  GpConfig config;
+  config.input_size = 3 * (H - 1);
+  config.output_size = F;
+  config.num_inducing = 4;
+  m.params = GpParameters(config, kNumRootComponents);
+  m.num_past_poses = H;
+  return m;
+}
+
+TEST(RootForecastTest, OccupancyFollowsTheRootForecastAndItsLinearisedYaw) {
+  const int F = 3;
+  Occupancy occ_H;
+  occ_H.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd(3, 2));
+  occ_H.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, 2));
+  occ_H.cov_p_HJ.assign(F + 1, std::vector<Matrix3d>(2, Matrix3d::Zero()));
+  for (int k = 0; k <= F; ++k) {
+    occ_H.mean_p_HJ[k].col(0).setZero();        // joint 0 at the root
+    occ_H.mean_p_HJ[k].col(1) << 0.5, 1.0, 0.0;  // joint 1 above and beside it
+    occ_H.cov_p_HJ[k][1] = 0.01 * Matrix3d::Identity();
+  }
+  Forecast root;
+  root.num_groups = 3;
+  root.num_steps = F;
+  root.num_latents = 1;
+  root.mean = Eigen::MatrixXd::Zero(F, 3);
+  root.psi = Eigen::MatrixXd::Zero(F, 3);
+  root.noise_var = Eigen::MatrixXd::Zero(F, 3);
+  root.mean.row(2) << 1.0, 0.2, kPi / 2;  // step 3: 1 m ahead, 0.2 m left, a quarter turn
+  root.noise_var.row(2) << 0.04, 0.01, 0.09;
+  const Isometry3d X_AH = Isometry3d(Eigen::Translation3d(2.0, 0.0, 3.0)) * Isometry3d(RotY(0.4));
+  const Occupancy occ = ApplyRootForecast(occ_H, root, X_AH, Vector3d::UnitY());
+  // Step 0: only the frame changes.
+  EXPECT_TRUE(occ.mean_p_HJ[0].col(1).isApprox(X_AH * Vector3d(0.5, 1.0, 0), 1e-12));
+  // Step 3: forward is H's +z, lateral H's +x (up x forward), then the body turned by pi/2.
+  const Vector3d forward = RotY(0.4) * Vector3d::UnitZ(), lateral = RotY(0.4) * Vector3d::UnitX();
+  const Vector3d p3 = X_AH.translation() + 1.0 * forward + 0.2 * lateral;
+  const Matrix3d R3 = RotY(kPi / 2) * RotY(0.4);
+  EXPECT_TRUE(occ.mean_p_HJ[3].col(0).isApprox(p3, 1e-12));
+  const Vector3d r = R3 * Vector3d(0.5, 1.0, 0);
+  EXPECT_TRUE(occ.mean_p_HJ[3].col(1).isApprox(p3 + r, 1e-12));
+  const Vector3d t = Vector3d::UnitY().cross(r);
+  const Matrix3d expected = 0.01 * Matrix3d::Identity() + 0.04 * forward * forward.transpose() +
+                            0.01 * lateral * lateral.transpose() + 0.09 * t * t.transpose();
+  EXPECT_TRUE(testing::CompareMatrices(occ.cov_p_HJ[3][1], expected, 1e-14));
+  EXPECT_NEAR(occ.sigma_p_HJ[3](0, 1), std::sqrt(expected(0, 0)), 1e-14);
+  // The yaw's variance does not move a joint on the vertical axis through the root.
+  EXPECT_TRUE(testing::CompareMatrices(
+      occ.cov_p_HJ[3][0],
+      0.04 * forward * forward.transpose() + 0.01 * lateral * lateral.transpose(), 1e-14));
+  root.num_steps = 2;
+  EXPECT_THROW(ApplyRootForecast(occ_H, root, X_AH, Vector3d::UnitY()), std::invalid_argument);
+}
+
+TEST(RootForecastTest, VarianceModelRecoversAKnownSpeedDependence) {
+  // Windows whose past moves at speed s and whose future deviates with variance a + b s^2
+  // (forward), d w^2 (yaw) and a constant (lateral); the zero model's mean is 0.
+  const int H = 6, F = 4;
+  const RootForecaster zero(ZeroRootModel(H, F));
+  RootWindowSet windows;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, 1.5);
+  const double a = 0.01, b = 0.2, d = 0.05;
+  for (int n = 0; n < 20000; ++n) {
+    const double s = uniform(rng), w = uniform(rng);
+    Eigen::Matrix3Xd path = Eigen::Matrix3Xd::Zero(3, H + F);
+    for (int i = 0; i < H; ++i) {
+      path(0, i) = -s * (H - 1 - i) * 0.04;
+      path(2, i) = -w * (H - 1 - i) * 0.04;
+    }
+    for (int k = 0; k < F; ++k) {
+      path(0, H + k) = std::sqrt(a + b * s * s) * normal(rng);
+      path(1, H + k) = 0.1 * normal(rng);
+      path(2, H + k) = std::sqrt(d * w * w) * normal(rng);
+    }
+    windows.paths.push_back(path);
+  }
+  const RootModel fitted = FitRootNoiseModel(zero, windows);
+  for (int k = 0; k < F; ++k) {
+    EXPECT_NEAR(fitted.noise_a(k, 0), a, 0.1 * a) << k;
+    EXPECT_NEAR(fitted.noise_speed(k, 0), b, 0.1 * b) << k;
+    EXPECT_NEAR(fitted.noise_a(k, 1), 0.01, 0.001) << k;
+    EXPECT_LT(fitted.noise_speed(k, 1), 0.002) << k;
+    EXPECT_NEAR(fitted.noise_yaw_rate(k, 2), d, 0.1 * d) << k;
+    EXPECT_LT(fitted.noise_a(k, 2), 0.002) << k;
+  }
+  // The forecast uses it: a faster past, a wider forward spread.
+  const RootForecaster model(fitted);
+  const Forecast slow = model.CalcForecastFromPath(windows.paths[0].leftCols(H));
+  const RootInput in = MakeRootInput(fitted, windows.paths[0]);
+  EXPECT_NEAR(slow.noise_var(0, 0),
+              fitted.noise_a(0, 0) + fitted.noise_speed(0, 0) * in.speed * in.speed +
+                  fitted.noise_yaw_rate(0, 0) * in.yaw_rate * in.yaw_rate,
+              1e-12);
+}
+
+TEST(RootForecastTest, TrainedOnASliceBeatsConstantVelocityOnHeldOutWalking) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  const std::vector<std::string> subjects = {"S1"};
+  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
+  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  ASSERT_EQ(set.num_sequences(), 2);
+  const int H = 12, F = 50;
+  const RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, 0.8);
+  const RootWindowSet val = BuildRootWindows(set, H, F, 3, 0.8, 1.0);
+  ASSERT_GT(val.size(), 20u);
+  for (std::size_t w = 0; w < val.size(); ++w) {
+    const int T = (set.motions[val.sequence[w]].num_frames() + 1) / 2;
+    ASSERT_GE(val.start[w], static_cast<int>(std::floor(0.8 * T)));
+  }
+  RootTrainOptions options;
+  options.train.max_epochs = 20;
+  options.train.minibatch_size = 256;
+  const RootTrainResult result = TrainRootModel(options, train, val, H, F);
+  ASSERT_NE(result.summary.status, TrainStatus::kFailed) << result.summary.message;
+  ASSERT_EQ(result.model.noise_a.rows(), F);
+  const RootForecaster forecaster(result.model);
+  double learned = 0, cv = 0, z_in = 0;
+  for (const auto& path : val.paths) {
+    const Forecast f = forecaster.CalcForecastFromPath(path.leftCols(H));
+    const Eigen::Vector2d v = -path.col(H - 1 - 5).head<2>() / 0.2;
+    const Eigen::Vector2d truth = path.col(H - 1 + F).head<2>();
+    learned += (truth - f.mean.row(F - 1).head<2>().transpose()).norm();
+    cv += (truth - v * (F * 0.04)).norm();
+    const double e = truth.x() - f.mean(F - 1, 0);
+    z_in += std::abs(e) <= 1.96 * std::sqrt(f.CalcCovariance(0)(F - 1, F - 1)) ? 1.0 : 0.0;
+  }
+  EXPECT_LT(learned, 0.8 * cv) << "learned " << learned / val.size() << " m, constant velocity "
+                               << cv / val.size() << " m";
+  // The variance model was fitted on these windows: its 95 % interval covers about 95 %.
+  EXPECT_NEAR(z_in / val.size(), 0.95, 0.06);
+}
+
+TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
+  PredictorModel model = testing::MakeRandomModel();
+  RootModel root = ZeroRootModel(7, 50);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  for (Eigen::Index i = 0; i < root.params.data().size(); ++i) {
+    root.params.data()(i) = 0.1 * normal(rng);
+  }
+  for (int g = 0; g < 3; ++g) {
+    for (int l = 0; l < root.params.config().num_latents; ++l) {
+      root.params.view(g).C(l) = Eigen::MatrixXd::Identity(4, 4);  // a valid Cholesky factor
+    }
+  }
+  root.input_scale = Vector3d(0.1, 0.2, 0.3);
+  root.noise_a = Eigen::MatrixXd::Constant(50, 3, 0.01);
+  root.noise_speed = Eigen::MatrixXd::Constant(50, 3, 0.02);
+  root.noise_yaw_rate = Eigen::MatrixXd::Constant(50, 3, 0.03);
+  model.root = root;
+  model.calibration.feature_scale.assign(50, 0.5);
+  model.calibration.position_scale.assign(50, 1.25);
+  model.calibration.fitted_on = "a test";
+  const auto dir = testing::ScratchDir();
+  SavePredictorModel(model, dir / "v2.fsgp");
+  const PredictorModel back = LoadPredictorModel(dir / "v2.fsgp");
+  ASSERT_TRUE(back.root.has_value());
+  EXPECT_EQ(back.root->params.data(), root.params.data());
+  EXPECT_EQ(back.root->num_past_poses, 7);
+  EXPECT_EQ(back.root->input_scale, root.input_scale);
+  EXPECT_EQ(back.root->noise_speed, root.noise_speed);
+  EXPECT_EQ(back.calibration.feature_scale, model.calibration.feature_scale);
+  EXPECT_EQ(back.calibration.position_scale, model.calibration.position_scale);
+  EXPECT_EQ(back.calibration.fitted_on, "a test");
+  EXPECT_EQ(back.params.data(), model.params.data());
+
+  // The calibration scales the forecast's standard deviation, not its mean.
+  const Motion m =
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S9", "walking", 1}));
+  PredictorModel plain = model;
+  plain.calibration = {};
+  const Forecast a = MotionPredictor(plain).CalcForecast(m.values.middleCols(100, 12));
+  const Forecast b = MotionPredictor(back).CalcForecast(m.values.middleCols(100, 12));
+  EXPECT_EQ(a.mean, b.mean);
+  EXPECT_TRUE(testing::CompareMatrices(b.CalcCovariance(3), 0.25 * a.CalcCovariance(3), 1e-15));
+
+  // A version 1 file: the same bytes with version 1, no calibration and no root in the header.
+  PredictorModel v1_model = testing::MakeRandomModel();
+  SavePredictorModel(v1_model, dir / "v1.fsgp");
+  std::string bytes = ReadFile(dir / "v1.fsgp");
+  std::uint64_t n_json = 0;
+  std::memcpy(&n_json, bytes.data() + 12, 8);
+  auto header = nlohmann::json::parse(bytes.substr(20, n_json));
+  header.erase("calibration");
+  header["format_version"] = 1;
+  const std::string text = header.dump(1);
+  std::string v1 = bytes.substr(0, 8);
+  const std::uint32_t version = 1;
+  const std::uint64_t n_text = text.size();
+  v1.append(reinterpret_cast<const char*>(&version), 4);
+  v1.append(reinterpret_cast<const char*>(&n_text), 8);
+  v1 += text;
+  v1 += bytes.substr(20 + n_json, bytes.size() - 20 - n_json - 4);
+  const auto crc = static_cast<std::uint32_t>(
+      crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(v1.data()), v1.size()));
+  v1.append(reinterpret_cast<const char*>(&crc), 4);
+  WriteFileAtomically(dir / "v1_real.fsgp", v1);
+  const PredictorModel old = LoadPredictorModel(dir / "v1_real.fsgp");
+  EXPECT_FALSE(old.root.has_value());
+  EXPECT_TRUE(old.calibration.empty());
+  EXPECT_EQ(old.params.data(), v1_model.params.data());
+
+  // A version 2 file must have its calibration.
+  std::string v2_bad = v1;
+  v2_bad[8] = 2;
+  v2_bad.resize(v2_bad.size() - 4);
+  const auto crc2 = static_cast<std::uint32_t>(
+      crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(v2_bad.data()), v2_bad.size()));
+  v2_bad.append(reinterpret_cast<const char*>(&crc2), 4);
+  WriteFileAtomically(dir / "v2_bad.fsgp", v2_bad);
+  EXPECT_THAT([&] { LoadPredictorModel(dir / "v2_bad.fsgp"); },
+              ThrowsMessage<InputError>(HasSubstr("missing field 'calibration'")));
+  // Bad factors are named.
+  model.calibration.position_scale[3] = -1.0;
+  std::string error;
+  EXPECT_FALSE(model.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("calibration.position_scale holds -1"));
+}
+
+TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  const std::vector<std::string> subjects = {"S1"};
+  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
+  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
+  ASSERT_GT(windows.size(), 20u);
+  // Window frames are the 50 Hz file's even frames.
+  const int T0 = (set.motions[0].num_frames() + 1) / 2;
+  const int s0 = static_cast<int>(std::floor(0.8 * T0));
+  EXPECT_EQ(windows.values[0].col(1), set.motions[0].values.col(2 * (s0 + 1)));
+  PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
+                                            "models" / "p1_6d.fsgp");
+  model.calibration = {};
+  CalibrationOptions options;
+  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  const CalibrationCoverage before = CalcCalibrationCoverage(model, windows, options);
+  model.calibration = FitModelCalibration(model, windows, options);
+  ASSERT_EQ(model.calibration.feature_scale.size(), 50u);
+  const CalibrationCoverage after = CalcCalibrationCoverage(model, windows, options);
+  // The paper's likelihood over-covers the first step (gp-model.md 10): it needs shrinking.
+  EXPECT_GT(before.feature[0], 0.98);
+  EXPECT_LT(model.calibration.feature_scale[0], 0.7);
+  for (int k : {0, 9, 24, 49}) {
+    // On its own fitting windows the coverage is the quantile's up to ties and one value.
+    EXPECT_NEAR(after.feature[k], 0.95, 0.005) << k;
+    EXPECT_NEAR(after.position[k], 0.95, 0.01) << k;
+  }
+}
+
+}  // namespace
+}  // namespace foresight
