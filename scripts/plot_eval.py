@@ -5,7 +5,9 @@ P1: kde_nll.png (KDE NLL vs horizon, 16 and 14 joints), crps.png (CRPS vs horizo
 coverage.png (coverage at 50/80/95 % with the nominal lines), ade.png (best-of-K ADE/FDE of the
 methods at 1 s and 2 s), skeletons.png (from DIR/skeleton_strip.json: ground truth solid and the
 sampled futures translucent at 0.4 / 1 / 2 s, like the paper's sample figure). P2: mae.png (MAE
-vs horizon, ours against the baselines and the published rows). Uses only python3 and Debian's python3-matplotlib.
+vs horizon, ours against the baselines and the published rows). p1g: p1g.png (root FDE, 95 %
+sphere coverage and mean region radius against the horizon per method; all windows and the three
+walking actions pooled). Uses only python3 and Debian's python3-matplotlib.
 
 Usage: /usr/bin/python3 scripts/plot_eval.py DIR
 """
@@ -115,6 +117,63 @@ def plot_p1(m, out):
     save(fig, os.path.join(out, "ade.png"))
 
 
+P1G_STYLE = {
+    "zero_velocity": dict(color="C2", ls="-."),
+    "constant_velocity": dict(color="C3", ls=":"),
+    "learned_root": dict(color="C0", ls="-"),
+    "learned_root_calibrated": dict(color="C4", ls="--"),
+    "constant_velocity_calibrated": dict(color="C5", ls="--"),
+}
+WALKING = ["walking", "walkingdog", "walkingtogether"]
+
+
+def pooled(r, actions):
+    """Window-weighted mean curves of the actions present (None if none is)."""
+    groups = [r["per_action"][a] for a in actions if a in r["per_action"]]
+    if not groups:
+        return None
+    n = sum(g["num_windows"] for g in groups)
+    keys = groups[0]["curves"].keys()
+    return {k: [sum(g["num_windows"] * g["curves"][k][i] for g in groups) / n
+                for i in range(len(groups[0]["curves"][k]))] for k in keys}, n
+
+
+def plot_p1g(m, out):
+    """p1g.png: root FDE, joint-sphere coverage and mean region radius against the horizon, per
+    method; top row all windows, bottom row the three walking actions pooled."""
+    methods = [(n, m["methods"][n]) for n in m["method_order"]]
+    rows = [("all", {n: (r["overall"]["curves"], r["overall"]["num_windows"]) for n, r in methods})]
+    walking = {n: pooled(r, WALKING) for n, r in methods}
+    if all(v is not None for v in walking.values()):
+        rows.append(("walking*", walking))
+    fig, axes = plt.subplots(len(rows), 3, figsize=(13, 3.6 * len(rows)), squeeze=False)
+    for row, (scope, curves) in enumerate(rows):
+        ax_fde, ax_cov, ax_rad = axes[row]
+        windows = next(iter(curves.values()))[1]
+        for name, (c, _) in curves.items():
+            style = P1G_STYLE.get(name, {})
+            t = times(len(c["root_fde"]))
+            ax_fde.plot(t, c["root_fde"], label=name, **style)
+            ax_cov.plot(t, c["coverage95"], label=name + " (joints)", **style)
+            if name != "zero_velocity":
+                ax_cov.plot(t, c["root_coverage95"], alpha=0.45, label=name + " (root)",
+                            **dict(style, lw=1))
+            ax_rad.plot(t, c["radius"], label=name + " (joints)", **style)
+            if name != "zero_velocity":
+                ax_rad.plot(t, c["root_radius"], alpha=0.45, label=name + " (root)",
+                            **dict(style, lw=1))
+        ax_cov.axhline(0.95, color="k", lw=0.8, ls=":")
+        ax_cov.set_ylim(0, 1.02)
+        label(ax_fde, "horizon [s]", "root FDE [m] (horizontal)",
+              f"Root error, {scope} ({windows} windows)", fontsize=7)
+        label(ax_cov, "horizon [s]", "fraction inside the 95 % sphere",
+              "Coverage of the regions (dotted: 0.95)", fontsize=6)
+        label(ax_rad, "horizon [s]", "mean region radius [m]", "Region radius", fontsize=6)
+    fig.suptitle("p1g: P1 windows with the root motion kept, in the frame of the last observed "
+                 "root pose (walking* = walking, walkingdog, walkingtogether pooled)", fontsize=10)
+    save(fig, os.path.join(out, "p1g.png"))
+
+
 def plot_p2(m, out):
     fig, ax = plt.subplots(figsize=(6, 4))
     for name in m["method_order"]:
@@ -196,7 +255,9 @@ def main():
     out = sys.argv[1]
     with open(os.path.join(out, "metrics.json")) as f:
         m = json.load(f)
-    if m["configuration"]["protocol"] == "p1":
+    if m["configuration"]["protocol"] == "p1g":
+        plot_p1g(m, out)
+    elif m["configuration"]["protocol"] == "p1":
         plot_p1(m, out)
         strip = os.path.join(out, "skeleton_strip.json")
         if os.path.exists(strip):

@@ -1,5 +1,6 @@
 // `foresight eval`: the evaluation protocols P1 and P2 (evaluation.md 6 and 7) with baselines,
-// written into a folder as metrics.json, report.md and PNG plots (scripts/plot_eval.py).
+// and p1g (P1 with the root motion kept, issue 10), written into a folder as metrics.json,
+// report.md and PNG plots (scripts/plot_eval.py).
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -99,15 +100,39 @@ void WriteSkeletonStrip(const MotionPredictor& predictor, const MotionSet& test,
   }
 }
 
-void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
-  const Protocol protocol = StringToProtocol(o.protocol);
-  const PredictorModel model = LoadPredictorModel(o.model);
-  const auto predictor = std::make_shared<const MotionPredictor>(model);
-  const auto root = ResolveDataRoot(o.data);
-  const WindowOptions& mw = model.window;
+// The p1g numbers of one scope (overall or an action) at 0.4 / 1 / 2 s, one line per method
+// and step.
+void PrintP1gScope(const P1gResult& r, const std::string& scope) {
+  bool header = false;
+  for (const auto& m : r.methods) {
+    const GlobalMetricCurves* c = &m.summary.all;
+    if (scope != "overall") {
+      const auto it = m.summary.group.find(scope);
+      if (it == m.summary.group.end()) return;
+      c = &it->second;
+    }
+    if (!header) {
+      std::printf("%s (%d windows)\n%-28s %5s %8s %8s %8s %8s %8s %8s %8s %8s\n", scope.c_str(),
+                  c->num_windows, "method", "t [s]", "rootADE", "rootFDE", "rootCov", "rootRad",
+                  "MPJPE", "CRPS", "cov95", "radius");
+      header = true;
+    }
+    for (const int k : kP1gReportSteps) {
+      if (k > c->mean.root_error.size()) continue;
+      const int i = k - 1;
+      std::printf("%-28s %5.1f %8.3f %8.3f %8.3f %8.3f %8.3f %8.4f %8.3f %8.3f\n", m.name.c_str(),
+                  k / kProtocolFps, c->root_ade[i], c->mean.root_error[i], c->mean.root_covered[i],
+                  c->mean.root_radius[i], c->mean.mpjpe[i], c->mean.crps[i], c->mean.coverage[i],
+                  c->mean.radius[i]);
+    }
+  }
+}
 
+// The options every protocol shares, with a progress line; default_samples when --samples is
+// not given.
+EvaluationOptions MakeEvaluationOptions(const EvalCommandOptions& o, int default_samples) {
   EvaluationOptions options;
-  options.num_samples = o.samples > 0 ? o.samples : (protocol == Protocol::kP1 ? 1000 : 50);
+  options.num_samples = o.samples > 0 ? o.samples : default_samples;
   options.num_stochastic_samples = std::min(o.stochastic_samples, options.num_samples);
   options.upsample = !o.no_upsample;
   options.seed = o.seed;
@@ -120,6 +145,96 @@ void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line
   };
   std::string problem;
   if (!options.IsValid(&problem)) throw InputError(problem);
+  return options;
+}
+
+// --protocol p1g: P1's windows and subjects in the frame of the last observed root pose with the
+// root motion kept (evaluation.h, section "P1g").
+void RunP1gEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
+  const PredictorModel model = LoadPredictorModel(o.model);
+  const auto predictor = std::make_shared<const MotionPredictor>(model);
+  const auto root = ResolveDataRoot(o.data);
+  const WindowOptions& mw = model.window;
+
+  const EvaluationOptions options = MakeEvaluationOptions(o, 200);
+
+  const MotionSet test_50hz =
+      LoadMotions(root, TestSubjects(Protocol::kP1), LoadOptions{.downsample_to_25hz = false});
+  const TestWindowSelection selection =
+      SelectP1TestWindows(DownsampleMotionSet(test_50hz), WindowOptions{12, 50, 25, true});
+  if (mw.num_input_frames != selection.window.num_input_frames ||
+      mw.num_output_frames != selection.window.num_output_frames) {
+    throw InputError(o.model, 0,
+                     "the model forecasts H " + std::to_string(mw.num_input_frames) + " -> F " +
+                         std::to_string(mw.num_output_frames) + ", protocol p1g needs H 12 -> F " +
+                         "50 (train with --protocol p1)");
+  }
+  if (model.provenance.protocol != "p1") {
+    std::printf("warning: the model was trained for protocol %s, evaluating p1g\n",
+                model.provenance.protocol.c_str());
+  }
+  std::vector<std::string> notes;
+  const GlobalMethodList methods = MakeP1gMethods(model, &notes);
+
+  std::printf(
+      "model %s: %s, trained on %s (%ld windows); validation: %s; root forecaster: %s\n",
+      o.model.c_str(), RepresentationToString(model.norm.representation).c_str(),
+      Join(model.provenance.training_subjects).c_str(), model.provenance.num_training_windows,
+      model.provenance.validation.empty() ? "none recorded" : model.provenance.validation.c_str(),
+      model.root ? "yes" : "no");
+  std::printf("protocol p1g on %s: %d windows selected", Join(TestSubjects(Protocol::kP1)).c_str(),
+              selection.num_windows());
+  if (o.max_windows > 0) std::printf(" (evaluating the first %d)", o.max_windows);
+  std::printf("\n");
+  std::vector<std::string> missing, excluded;
+  for (const auto& id : test_50hz.missing) missing.push_back(id.ToString());
+  for (const auto& id : test_50hz.excluded) excluded.push_back(id.ToString());
+  std::printf("missing files (%zu): %s\nexcluded: %s\n", missing.size(), Join(missing).c_str(),
+              Join(excluded).c_str());
+  std::printf("methods:");
+  for (const auto& m : methods) std::printf(" %s", m.name.c_str());
+  std::printf("\n");
+  for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
+  std::printf(
+      "frame: the heading frame of each window's last observed root pose (+y up); body "
+      "occupancy from %d coherent samples per window, seed %llu, %d threads; CRPS: Gaussian "
+      "closed form from the occupancy's marginal sigma\n",
+      options.num_samples, static_cast<unsigned long long>(options.seed), options.num_threads);
+
+  EvaluationRunInfo info;
+  info.protocol = "p1g";
+  info.model_path = o.model;
+  info.data_root = root.string();
+  info.command = command_line;
+  info.provenance = model.provenance;
+  info.representation = RepresentationToString(model.norm.representation);
+  info.options = options;
+
+  const std::filesystem::path out(o.out);
+  std::filesystem::create_directories(out);
+  const P1gResult r = EvaluateP1g(methods, predictor, test_50hz, selection, options);
+  std::printf("p1g done in %.1f s over %d windows\n", r.wall_seconds, r.selection.num_windows);
+  for (const char* scope : {"overall", "walking", "walkingdog", "walkingtogether"}) {
+    PrintP1gScope(r, scope);
+  }
+  WriteFileAtomically(out / "metrics.json", P1gResultToJson(r, info, notes));
+  WriteFileAtomically(out / "report.md", P1gResultToMarkdown(r, info, notes));
+  std::printf("wrote %s and %s\n", (out / "metrics.json").c_str(), (out / "report.md").c_str());
+  if (!o.no_plots) MakePlots(out);
+}
+
+void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
+  if (o.protocol == "p1g") {
+    RunP1gEvalCommand(o, command_line);
+    return;
+  }
+  const Protocol protocol = StringToProtocol(o.protocol);
+  const PredictorModel model = LoadPredictorModel(o.model);
+  const auto predictor = std::make_shared<const MotionPredictor>(model);
+  const auto root = ResolveDataRoot(o.data);
+  const WindowOptions& mw = model.window;
+
+  const EvaluationOptions options = MakeEvaluationOptions(o, protocol == Protocol::kP1 ? 1000 : 50);
 
   const MotionSet test = LoadMotions(root, TestSubjects(protocol));
   TestWindowSelection selection;
@@ -246,11 +361,14 @@ void SetupEvalCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--data", o->data,
                   "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)");
-  cmd->add_option("--protocol", o->protocol, "p1 (probabilistic, S9 S11) or p2 (MAE, S5)")
-      ->check(CLI::IsMember({"p1", "p2"}))
+  cmd->add_option("--protocol", o->protocol,
+                  "p1 (probabilistic, S9 S11), p1g (P1's windows with the root motion kept: "
+                  "zero velocity, constant-velocity and learned root) or p2 (MAE, S5)")
+      ->check(CLI::IsMember({"p1", "p1g", "p2"}))
       ->capture_default_str();
   cmd->add_option("--out", o->out, "Output folder")->required();
-  cmd->add_option("--samples", o->samples, "Samples per window (default 1000 for P1, 50 for P2)")
+  cmd->add_option("--samples", o->samples,
+                  "Samples per window (default 1000 for P1, 50 for P2, 200 for p1g's occupancy)")
       ->check(CLI::Range(2, 100000));
   cmd->add_option("--stochastic-samples", o->stochastic_samples,
                   "First K samples for CRPS and ADE/FDE/APD (P1)")

@@ -124,10 +124,11 @@ void RunModelInfo(const std::string& path, bool json) {
   std::printf("  command: %s\n", p.command.c_str());
   if (model.root.has_value()) {
     const GpConfig& rc = model.root->params.config();
-    std::printf("  root forecaster: learned (3 groups: forward, lateral, yaw; %d past poses, M = %d, "
-                "L = %d%s)\n",
-                model.root->num_past_poses, rc.num_inducing, rc.num_latents,
-                model.root->noise_a.size() > 0 ? ", speed-dependent variance" : "");
+    std::printf(
+        "  root forecaster: learned (3 groups: forward, lateral, yaw; %d past poses, M = %d, "
+        "L = %d%s)\n",
+        model.root->num_past_poses, rc.num_inducing, rc.num_latents,
+        model.root->noise_a.size() > 0 ? ", speed-dependent variance" : "");
   } else {
     std::printf("  root forecaster: none (the simulation uses constant velocity)\n");
   }
@@ -135,15 +136,14 @@ void RunModelInfo(const std::string& path, bool json) {
   if (cal.empty()) {
     std::printf("  calibration: none\n");
   } else {
-    auto at = [](const std::vector<double>& v, std::size_t k) {
-      return k < v.size() ? v[k] : 1.0;
-    };
+    auto at = [](const std::vector<double>& v, std::size_t k) { return k < v.size() ? v[k] : 1.0; };
     const std::size_t F = std::max(cal.feature_scale.size(), cal.position_scale.size());
-    std::printf("  calibration (%s): feature sd x %.2f / %.2f / %.2f, position sd x %.2f / %.2f / "
-                "%.2f at steps 1 / %zu / %zu\n",
-                cal.fitted_on.c_str(), at(cal.feature_scale, 0), at(cal.feature_scale, F / 2 - 1),
-                at(cal.feature_scale, F - 1), at(cal.position_scale, 0),
-                at(cal.position_scale, F / 2 - 1), at(cal.position_scale, F - 1), F / 2, F);
+    std::printf(
+        "  calibration (%s): feature sd x %.2f / %.2f / %.2f, position sd x %.2f / %.2f / "
+        "%.2f at steps 1 / %zu / %zu\n",
+        cal.fitted_on.c_str(), at(cal.feature_scale, 0), at(cal.feature_scale, F / 2 - 1),
+        at(cal.feature_scale, F - 1), at(cal.position_scale, 0), at(cal.position_scale, F / 2 - 1),
+        at(cal.position_scale, F - 1), F / 2, F);
   }
 }
 

@@ -1,5 +1,6 @@
 // `foresight predict`: the forecast of one window of a recording, as positions of the 16 kept
-// joints: ground truth, mean and covariance per future step, optionally sampled trajectories.
+// joints: ground truth, mean and covariance per future step, optionally sampled trajectories,
+// and with --global the same with the root motion applied plus the root's own forecast.
 // The JSON schema is documented in README.md ("Scripting against the predictor").
 #include <cmath>
 #include <cstdio>
@@ -32,12 +33,45 @@ struct PredictCommandOptions {
   std::string sampling = "coherent";
   std::uint64_t seed = 0;
   bool json = false;
+  bool global = false;
 };
+
+// --global in text form: the root's forecast and the whole-body error in frame L.
+void PrintGlobal(const nlohmann::json& g) {
+  std::printf("global (%s root; positions in the heading frame of the last observed root pose)\n",
+              g["root_method"].get<std::string>().c_str());
+  std::printf("%8s %22s %22s %22s %12s\n", "t [s]", "forward [m] mean/sd/true",
+              "lateral [m] mean/sd/true", "yaw [rad] mean/sd/true", "error [m]");
+  const nlohmann::json& root = g["root"];
+  const int F = static_cast<int>(g["steps"].size());
+  for (int k : {10, 25, 50}) {
+    if (k > F) continue;
+    const nlohmann::json& step = g["steps"][k - 1];
+    double error = 0.0;
+    const int J = static_cast<int>(step["mean"].size());
+    for (int j = 0; j < J; ++j) {
+      Eigen::Vector3d d;
+      for (int c = 0; c < 3; ++c) {
+        d[c] = step["truth"][j][c].get<double>() - step["mean"][j][c].get<double>();
+      }
+      error += d.norm() / J;
+    }
+    std::printf("%8.2f", k / kProtocolFps);
+    for (const char* c : {"forward", "lateral", "yaw"}) {
+      std::printf(" %7.3f/%6.3f/%7.3f", root["mean"][c][k - 1].get<double>(),
+                  root["sd"][c][k - 1].get<double>(), root["truth"][c][k - 1].get<double>());
+    }
+    std::printf(" %12.4f\n", error);
+  }
+  std::printf("(error: mean over the %d kept joints of |truth - mean| in frame L)\n",
+              static_cast<int>(g["steps"][0]["mean"].size()));
+}
 
 void RunPredictCommand(const PredictCommandOptions& o) {
   const MotionPredictor predictor(LoadPredictorModel(o.model));
   const SequenceId id{o.subject, o.action, o.subaction};
-  const Motion motion = DownsampleTo25Hz(ReadMotion(ResolveDataRoot(o.data), id));
+  const Motion motion_50hz = ReadMotion(ResolveDataRoot(o.data), id);
+  const Motion motion = DownsampleTo25Hz(motion_50hz);
   WindowForecastRequest request;
   request.id = id;
   request.frame = o.frame;
@@ -45,7 +79,9 @@ void RunPredictCommand(const PredictCommandOptions& o) {
   request.stat_samples = o.stat_samples;
   request.sampling = StringToSamplingMode(o.sampling);
   request.seed = o.seed;
-  const nlohmann::json out = MakeWindowForecastJson(predictor, motion, request, o.model);
+  request.global = o.global;
+  const nlohmann::json out =
+      MakeWindowForecastJson(predictor, motion, request, o.model, &motion_50hz);
   if (o.json) {
     std::printf("%s\n", out.dump().c_str());
     return;
@@ -74,6 +110,7 @@ void RunPredictCommand(const PredictCommandOptions& o) {
   for (int j = 0; j < num_joints; ++j) sum += error(k1, j);
   std::printf("mean position error at %.2f s over the %d kept joints: %.4f m\n", k1 / kProtocolFps,
               num_joints, sum / num_joints);
+  if (o.global) PrintGlobal(out["global"]);
 }
 
 }  // namespace
@@ -105,6 +142,10 @@ void SetupPredictCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Random seed of the samples")->capture_default_str();
   cmd->add_flag("--json", o->json, "Print JSON (schema in README.md)");
+  cmd->add_flag("--global", o->global,
+                "Also the forecast with the root motion applied, in the heading frame of the "
+                "last observed root pose, and the root's own forecast (learned if the model has "
+                "a root forecaster, else constant velocity)");
   cmd->callback([o]() { RunPredictCommand(*o); });
 }
 

@@ -40,6 +40,7 @@ struct TrainCommandOptions {
   std::string kernel = "matern32";
   bool no_linear = false;
   bool per_latent_inducing = false;
+  std::string noise = "shared";
   int num_inducing = 25;
   int num_latents = 3;
   bool quiet = false;
@@ -77,11 +78,10 @@ void PrintRootComparison(const RootForecaster& forecaster, const RootWindowSet& 
       val.size());
 }
 
-// The learned root forecaster on the same subjects and actions, its windows from the 50 Hz
-// files (the root increments are per 50 Hz frame); validation on the held-out tails.
-void TrainRoot(const TrainCommandOptions& o, const std::filesystem::path& root,
-               const TrainingDataRequest& request, const std::vector<std::string>& subjects,
-               const WindowOptions& window, PredictorModel* model) {
+// The training subjects' sequences at 50 Hz (the root increments are per 50 Hz frame), only the
+// requested actions: what the root forecaster and the calibration are fitted on.
+MotionSet Load50HzTrainingSet(const std::filesystem::path& root, const TrainingDataRequest& request,
+                              const std::vector<std::string>& subjects) {
   LoadOptions load;
   load.downsample_to_25hz = false;
   MotionSet set = LoadMotions(root, subjects, load);
@@ -91,6 +91,14 @@ void TrainRoot(const TrainCommandOptions& o, const std::filesystem::path& root,
              request.actions.end();
     });
   }
+  return set;
+}
+
+// The learned root forecaster on the same subjects and actions, its windows from the 50 Hz
+// files (the root increments are per 50 Hz frame); validation on the held-out tails.
+void TrainRoot(const TrainCommandOptions& o, const MotionSet& set,
+               const TrainingDataRequest& request, const WindowOptions& window,
+               PredictorModel* model) {
   const int H = window.num_input_frames, F = window.num_output_frames;
   const double cut = 1.0 - request.val_fraction;
   const RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, cut);
@@ -185,18 +193,8 @@ PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, T
 
 // Per-step calibration on the held-out tails of the training sequences (calibration.h), with
 // the joints and the sphere multiplier of the simulation's regions.
-void Calibrate(const TrainCommandOptions& o, const std::filesystem::path& root,
-               const TrainingDataRequest& request, const std::vector<std::string>& subjects,
-               PredictorModel* model) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  MotionSet set = LoadMotions(root, subjects, load);
-  if (!request.actions.empty()) {
-    std::erase_if(set.motions, [&](const Motion& m) {
-      return std::find(request.actions.begin(), request.actions.end(), m.id.action) ==
-             request.actions.end();
-    });
-  }
+void Calibrate(const TrainCommandOptions& o, const MotionSet& set,
+               const TrainingDataRequest& request, PredictorModel* model) {
   const CalibrationWindows windows =
       BuildCalibrationWindows(set, model->window.num_input_frames, model->window.num_output_frames,
                               1.0 - request.val_fraction, 5);
@@ -239,6 +237,7 @@ void RunTrainCommand(const TrainCommandOptions& o) {
   config.num_latents = o.num_latents;
   config.linear_term = !o.no_linear;
   config.shared_inducing = !o.per_latent_inducing;
+  config.shared_noise = o.noise == "shared";
   if (!StringToGpKernel(o.kernel, &config.kernel)) {
     throw InputError("--kernel '" + o.kernel + "' is not one of matern32, matern52, rbf");
   }
@@ -277,8 +276,11 @@ void RunTrainCommand(const TrainCommandOptions& o) {
     command += marker + o.command_line;
     if (!o.quiet) std::printf("train: body model from %s\n", o.body_from.c_str());
   }
-  if (!o.no_root) TrainRoot(o, root, request, model.provenance.training_subjects, window, &model);
-  if (!o.no_calibration) Calibrate(o, root, request, model.provenance.training_subjects, &model);
+  if (!o.no_root || !o.no_calibration) {
+    const MotionSet set = Load50HzTrainingSet(root, request, model.provenance.training_subjects);
+    if (!o.no_root) TrainRoot(o, set, request, window, &model);
+    if (!o.no_calibration) Calibrate(o, set, request, &model);
+  }
   SavePredictorModel(model, o.out);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -331,6 +333,11 @@ void SetupTrainCommand(CLI::App& app) {
   cmd->add_option("--latents", o->num_latents, "Latent GPs L")->capture_default_str();
   cmd->add_option("--kernel", o->kernel, "matern32, matern52 or rbf")->capture_default_str();
   cmd->add_flag("--no-linear", o->no_linear, "Leave out the linear kernel term");
+  cmd->add_option("--noise", o->noise,
+                  "Likelihood noise: 'shared' (the paper's: per-step sigma_t^2 plus one shared "
+                  "sigma_0^2) or 'per_task' (sigma_t^2 only)")
+      ->check(CLI::IsMember({"shared", "per_task"}))
+      ->capture_default_str();
   cmd->add_flag("--per-latent-inducing", o->per_latent_inducing,
                 "One set of inducing inputs per latent (default: shared)");
   cmd->add_option("--seed", o->train.seed, "Random seed (shuffling, initialisation)")

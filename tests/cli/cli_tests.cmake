@@ -196,3 +196,21 @@ foresight_cli_test(cli_train_slice RC 0
   CMD train --subjects S1 --actions walking --epochs 1 --minibatch 1024 --inducing 8
       --val-from none --out ${_scratch}/slice.fsgp
   EXPECT "epoch +1 " "train: wrote .*slice.fsgp")
+
+# p1g (issue 10): P1's windows with the root motion kept, on a few windows; and predict --global.
+foresight_cli_test(cli_eval_p1g_quick RC 0
+  CMD eval --model ${_default_model} --protocol p1g --max-windows 6 --no-plots
+      --out ${_scratch}/eval_p1g
+  EXPECT "protocol p1g on S9, S11: 2137 windows selected \\(evaluating the first 6\\)"
+         "methods: zero_velocity constant_velocity" "p1g done in .* over 6 windows"
+         "overall \\(6 windows\\)" "wrote .*eval_p1g/metrics.json and .*eval_p1g/report.md")
+foresight_cli_test(cli_predict_global_json RC 0
+  CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 300
+      --stat-samples 50 --global --json
+  EXPECT "\"global\":" "\"frame\":\"L\"" "\"root_method\":\"(learned|constant_velocity)\""
+         "\"sd\":" "\"lateral\":" "\"root_truth\":")
+foresight_cli_test(cli_predict_global_text RC 0
+  CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 300
+      --stat-samples 50 --global
+  EXPECT "global \\((learned|constant_velocity) root; positions in the heading frame"
+         "     2.00 ")

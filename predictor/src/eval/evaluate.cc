@@ -1,15 +1,12 @@
 // EvaluateP1 / EvaluateP2 and the forecasters (evaluation.md 6 and 7).
 #include <algorithm>
 #include <array>
-#include <atomic>
-#include <chrono>
-#include <exception>
 #include <map>
-#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "eval/eval_internal.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/evaluation.h"
 #include "foresight/predictor/kinematics.h"
@@ -19,13 +16,33 @@
 
 namespace foresight {
 
+namespace internal {
+
+SelectionInfo MakeSelectionInfo(const MotionSet& test_set, const TestWindowSelection& selection,
+                                int num_windows) {
+  SelectionInfo info;
+  info.num_windows = num_windows;
+  info.num_windows_selected = selection.num_windows();
+  for (const auto& id : test_set.missing) info.missing_files.push_back(id.ToString());
+  for (const auto& id : test_set.excluded) info.excluded_files.push_back(id.ToString());
+  info.actions = selection.actions;
+  for (const auto& [action, reason] : selection.skipped_actions) {
+    info.skipped_actions.push_back(action + ": " + reason);
+  }
+  info.num_input_frames = selection.window.num_input_frames;
+  info.num_output_frames = selection.window.num_output_frames;
+  info.stride = selection.window.stride;
+  return info;
+}
+
+}  // namespace internal
+
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+using internal::Clock;
+using internal::MakeSelectionInfo;
+using internal::ParallelOverWindows;
+using internal::SecondsSince;
 
 void CheckPast(const Eigen::Ref<const Eigen::MatrixXd>& past, int min_frames) {
   FORESIGHT_THROW_UNLESS(past.rows() == kArchiveValuesPerFrame && past.cols() >= min_frames,
@@ -56,68 +73,6 @@ void DrawInBatches(const Forecaster& method, const Eigen::Ref<const Eigen::Matri
     const int n = std::min(batch, num_samples - first);
     consume(first, method.SampleFutures(past, num_frames, n, SplitMix64(seed + b)));
   }
-}
-
-// Runs body(w) for every w in [0, count) over threads, reports progress, and rethrows the first
-// exception after the loop. Each thread gets its own state from make_state(); merge(state) is
-// called once per thread, serialised.
-template <typename State, typename MakeState, typename Body, typename Merge>
-void ParallelOverWindows(int count, const EvaluationOptions& options, MakeState&& make_state,
-                         Body&& body, Merge&& merge) {
-  const Clock::time_point start = Clock::now();
-  std::atomic<int> done{0};
-  std::exception_ptr failure;
-  std::mutex mutex;
-  double last_report = -1.0;
-#pragma omp parallel num_threads(options.num_threads)
-  {
-    State state = make_state();
-#pragma omp for schedule(dynamic, 1)
-    for (int w = 0; w < count; ++w) {
-      bool failed;
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        failed = static_cast<bool>(failure);
-      }
-      if (failed) continue;
-      try {
-        body(w, &state);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!failure) failure = std::current_exception();
-        continue;
-      }
-      const int d = ++done;
-      if (options.progress) {
-        std::lock_guard<std::mutex> lock(mutex);
-        const double elapsed = SecondsSince(start);
-        if (d == count || elapsed - last_report >= 0.5) {
-          last_report = elapsed;
-          options.progress(d, count, elapsed / d * (count - d));
-        }
-      }
-    }
-    std::lock_guard<std::mutex> lock(mutex);
-    if (!failure) merge(state);
-  }
-  if (failure) std::rethrow_exception(failure);
-}
-
-SelectionInfo MakeSelectionInfo(const MotionSet& test_set, const TestWindowSelection& selection,
-                                int num_windows) {
-  SelectionInfo info;
-  info.num_windows = num_windows;
-  info.num_windows_selected = selection.num_windows();
-  for (const auto& id : test_set.missing) info.missing_files.push_back(id.ToString());
-  for (const auto& id : test_set.excluded) info.excluded_files.push_back(id.ToString());
-  info.actions = selection.actions;
-  for (const auto& [action, reason] : selection.skipped_actions) {
-    info.skipped_actions.push_back(action + ": " + reason);
-  }
-  info.num_input_frames = selection.window.num_input_frames;
-  info.num_output_frames = selection.window.num_output_frames;
-  info.stride = selection.window.stride;
-  return info;
 }
 
 // The preconditions both protocols share.

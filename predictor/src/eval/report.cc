@@ -1,4 +1,5 @@
 // metrics.json and report.md of the evaluation runs.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -152,7 +153,7 @@ ProbabilisticMetricsOptions ReportOptions(const SelectionInfo& s) {
 void WriteSelection(std::ostringstream& md, const SelectionInfo& s, const EvaluationRunInfo& info) {
   md << "- Windows: " << s.num_windows << " evaluated of " << s.num_windows_selected
      << " selected (H " << s.num_input_frames << ", F " << s.num_output_frames;
-  if (info.protocol == "p1") md << ", stride " << s.stride;
+  if (info.protocol != "p2") md << ", stride " << s.stride;
   md << ", 25 Hz)\n";
   md << "- Missing files (" << s.missing_files.size() << "):";
   for (const auto& f : s.missing_files) md << " " << f;
@@ -167,6 +168,12 @@ void WriteSelection(std::ostringstream& md, const SelectionInfo& s, const Evalua
   md << "; validation: "
      << (info.provenance.validation.empty() ? "none recorded" : info.provenance.validation)
      << ")\n";
+  if (info.protocol == "p1g") {
+    md << "- Body occupancy: CalcOccupancy of " << info.options.num_samples
+       << " coherent samples per window (the simulation's count), seed " << info.options.seed
+       << "; the same occupancy for every GP-body method\n";
+    return;
+  }
   md << "- Samples: " << info.options.num_samples << " per window";
   if (info.protocol == "p1") {
     md << " (KDE NLL, coverage), the first " << info.options.num_stochastic_samples
@@ -182,6 +189,84 @@ void WriteSelection(std::ostringstream& md, const SelectionInfo& s, const Evalua
        << Fmt(e.positions_latency_50_ms, 2) << " ms for 50, " << Fmt(e.positions_latency_1000_ms, 1)
        << " ms for 1000 (median of " << e.positions_repeats << ")\n";
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// p1g
+
+constexpr const char* kP1gConventions =
+    "positions p_LJ [m] in frame L, the heading frame of the window's last observed root pose "
+    "(archive axes: +y up, +z the person's heading at the last observed frame, +x lateral); truth "
+    "= body FK (root rotation identity) placed by the integrated root (heading and horizontal "
+    "position, root_trajectory.h) of each future 25 Hz frame (50 Hz frame 2 s); root = joint 0, "
+    "errors horizontal; joints = the 16 kept ones; CRPS per coordinate, Gaussian closed form "
+    "from the occupancy's mean and marginal sigma (|error| for zero velocity); coverage95 = "
+    "fraction of true joints inside the sphere of radius 2.80 max-axis sigma around the mean "
+    "(the simulation's regions), coverage95_axis = per coordinate |error| <= 1.96 sigma; radius "
+    "= mean sphere radius";
+
+// The p1g means at one step (1-based) as JSON.
+json P1gAtStep(const GlobalMetricCurves& c, int k) {
+  const GlobalWindowMetrics& m = c.mean;
+  const int i = k - 1;
+  return {{"step", k},
+          {"t", k / kProtocolFps},
+          {"root_ade", Num(c.root_ade[i])},
+          {"root_fde", Num(m.root_error[i])},
+          {"root_coverage95", Num(m.root_covered[i])},
+          {"root_radius", Num(m.root_radius[i])},
+          {"mpjpe", Num(m.mpjpe[i])},
+          {"crps", Num(m.crps[i])},
+          {"coverage95", Num(m.coverage[i])},
+          {"coverage95_axis", Num(m.coverage_axis[i])},
+          {"radius", Num(m.radius[i])}};
+}
+
+json P1gCurvesToJson(const GlobalMetricCurves& c) {
+  const GlobalWindowMetrics& m = c.mean;
+  json j;
+  j["num_windows"] = c.num_windows;
+  j["curves"] = {{"root_fde", Curve(m.root_error)},
+                 {"root_ade", Curve(c.root_ade)},
+                 {"root_coverage95", Curve(m.root_covered)},
+                 {"root_radius", Curve(m.root_radius)},
+                 {"mpjpe", Curve(m.mpjpe)},
+                 {"crps", Curve(m.crps)},
+                 {"coverage95", Curve(m.coverage)},
+                 {"coverage95_axis", Curve(m.coverage_axis)},
+                 {"radius", Curve(m.radius)}};
+  json at = json::object();
+  for (const int k : kP1gReportSteps) {
+    if (k <= m.root_error.size()) at[Fmt(k / kProtocolFps, 2) + "s"] = P1gAtStep(c, k);
+  }
+  j["at"] = at;
+  return j;
+}
+
+// One markdown table of p1g at the report steps for the methods' curves of one scope.
+void WriteP1gTable(std::ostringstream& md, const P1gResult& result, const std::string& scope) {
+  md << "| method | t [s] | root ADE [m] | root FDE [m] | root cov95 | root radius [m] | MPJPE [m] "
+        "| CRPS [m] | cov95 | cov95 axis | radius [m] |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const P1gMethodResult& r : result.methods) {
+    const GlobalMetricCurves* c = &r.summary.all;
+    if (scope != "overall") {
+      const auto it = r.summary.group.find(scope);
+      if (it == r.summary.group.end()) continue;
+      c = &it->second;
+    }
+    const GlobalWindowMetrics& m = c->mean;
+    for (const int k : kP1gReportSteps) {
+      if (k > m.root_error.size()) continue;
+      const int i = k - 1;
+      md << "| " << r.name << " | " << Fmt(k / kProtocolFps, 1) << " | " << Fmt(c->root_ade[i], 3)
+         << " | " << Fmt(m.root_error[i], 3) << " | " << Fmt(m.root_covered[i], 3) << " | "
+         << Fmt(m.root_radius[i], 3) << " | " << Fmt(m.mpjpe[i], 3) << " | " << Fmt(m.crps[i], 4)
+         << " | " << Fmt(m.coverage[i], 3) << " | " << Fmt(m.coverage_axis[i], 3) << " | "
+         << Fmt(m.radius[i], 3) << " |\n";
+    }
+  }
+  md << "\n";
 }
 
 }  // namespace
@@ -336,6 +421,97 @@ std::string P1ResultToMarkdown(const P1Result& result, const EvaluationRunInfo& 
         "![ADE](ade.png)\n\n"
         "S9 walking, frame 300, 50 coherent samples (skeleton_strip.json): "
         "![skeletons](skeletons.png)\n";
+  return md.str();
+}
+
+std::string P1gResultToJson(const P1gResult& result, const EvaluationRunInfo& info,
+                            const std::vector<std::string>& notes) {
+  json j;
+  j["configuration"] = InfoToJson(info);
+  j["configuration"]["conventions"] = kP1gConventions;
+  j["configuration"]["region_kappa"] = 2.80;
+  j["selection"] = SelectionToJson(result.selection);
+  j["wall_seconds"] = result.wall_seconds;
+  j["notes"] = notes;
+  j["report_steps"] = kP1gReportSteps;
+  json methods = json::object();
+  json order = json::array();
+  for (const P1gMethodResult& m : result.methods) {
+    json mj;
+    mj["description"] = m.description;
+    mj["deterministic"] = m.deterministic;
+    mj["num_samples"] = m.num_samples;
+    mj["overall"] = P1gCurvesToJson(m.summary.all);
+    json per = json::object();
+    for (const auto& [action, curves] : m.summary.group) per[action] = P1gCurvesToJson(curves);
+    mj["per_action"] = per;
+    methods[m.name] = mj;
+    order.push_back(m.name);
+  }
+  j["methods"] = methods;
+  j["method_order"] = order;
+  return j.dump(1);
+}
+
+std::string P1gResultToMarkdown(const P1gResult& result, const EvaluationRunInfo& info,
+                                const std::vector<std::string>& notes) {
+  std::ostringstream md;
+  md << "# p1g evaluation: P1's windows with the root motion kept (S9, S11)\n\n";
+  WriteSelection(md, result.selection, info);
+  md << "- Wall time: " << Fmt(result.wall_seconds, 1) << " s\n";
+  md << "- Methods:";
+  for (const P1gMethodResult& m : result.methods)
+    md << " `" << m.name << "` (" << m.description << ");";
+  md << "\n";
+  for (const std::string& n : notes) md << "- Note: " << n << "\n";
+  md << "\n";
+  const std::vector<std::string> scopes = {"overall", "walking", "walkingdog", "walkingtogether"};
+  for (const std::string& scope : scopes) {
+    int windows = result.methods.empty() ? 0 : result.methods[0].summary.all.num_windows;
+    if (scope != "overall") {
+      const auto& g = result.methods[0].summary.group;
+      const auto it = g.find(scope);
+      if (it == g.end()) continue;
+      windows = it->second.num_windows;
+    }
+    md << "## " << scope << " (" << windows << " windows)\n\n";
+    WriteP1gTable(md, result, scope);
+  }
+  md << "## Every action at 1 s and 2 s\n\n";
+  md << "| action | windows | method | root FDE 1 s [m] | root FDE 2 s [m] | MPJPE 2 s [m] | "
+        "cov95 2 s | radius 2 s [m] | root radius 2 s [m] |\n";
+  md << "|---|---|---|---|---|---|---|---|---|\n";
+  for (const std::string& action : result.selection.actions) {
+    for (const P1gMethodResult& r : result.methods) {
+      const auto it = r.summary.group.find(action);
+      if (it == r.summary.group.end()) continue;
+      const GlobalWindowMetrics& m = it->second.mean;
+      const Eigen::Index F = m.root_error.size();
+      const Eigen::Index i1 = std::min<Eigen::Index>(25, F) - 1, i2 = F - 1;
+      md << "| " << action << " | " << it->second.num_windows << " | " << r.name << " | "
+         << Fmt(m.root_error[i1], 3) << " | " << Fmt(m.root_error[i2], 3) << " | "
+         << Fmt(m.mpjpe[i2], 3) << " | " << Fmt(m.coverage[i2], 3) << " | " << Fmt(m.radius[i2], 3)
+         << " | " << Fmt(m.root_radius[i2], 3) << " |\n";
+    }
+  }
+  md << "\n## Reading\n\n"
+     << "- Frame: positions in the heading frame of the last observed root pose (+y up, +z the "
+        "heading then); the truth is the body FK placed by the archive's integrated root "
+        "(heading and horizontal position; the root's tilt is dropped, as the simulation's "
+        "replay does). The archive gives no world placement, so this is the global frame.\n"
+     << "- Root ADE/FDE: horizontal distance between the forecast's mean root and the true "
+        "root, mean over steps 1..k (ADE) or at step k (FDE). Root cov95 and root radius: the "
+        "root joint's sphere (radius 2.80 max-axis sigma).\n"
+     << "- MPJPE of the mean over the 16 kept joints. CRPS per coordinate, from the Gaussian "
+        "closed form with the occupancy's mean and marginal sigma (the same for every method; "
+        "zero velocity has zero spread, so its CRPS is its mean absolute error per "
+        "coordinate).\n"
+     << "- cov95: fraction of the true kept joints inside the sphere of radius 2.80 max-axis "
+        "sigma around the mean (the simulation's region); cov95 axis: per coordinate, "
+        "|error| <= 1.96 sigma (the hips' height is exact in every method, root rotation "
+        "identity, so 2 of the 48 coordinates always count as covered). radius: the spheres' "
+        "mean radius. Zero velocity has radius 0 and so no sphere coverage.\n"
+     << "\n## Plots\n\n![p1g](p1g.png)\n";
   return md.str();
 }
 

@@ -150,7 +150,8 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
   m.calibration.feature_scale = out.feature_scale;
   r = CalcRatios(m, windows, options, true);
   for (int k = 0; k < F; ++k) {
-    out.position_scale.push_back(Quantile(&r.position[k], options.coverage) / options.kappa);
+    const double scale = Quantile(&r.position[k], options.coverage) / options.kappa;
+    out.position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
   }
   out.fitted_on = std::to_string(windows.size()) + " held-out windows";
   return out;

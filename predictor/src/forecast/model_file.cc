@@ -30,6 +30,7 @@ json ConfigToJson(const GpConfig& c) {
           {"scaled_linear", c.scaled_linear},
           {"shared_inducing", c.shared_inducing},
           {"whitened", c.whitened},
+          {"shared_noise", c.shared_noise},
           {"jitter_u", c.jitter_u},
           {"jitter_f", c.jitter_f},
           {"jitter_y", c.jitter_y},
@@ -102,6 +103,8 @@ GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
   c.scaled_linear = Get<bool>(j, "scaled_linear", path, "config");
   c.shared_inducing = Get<bool>(j, "shared_inducing", path, "config");
   c.whitened = Get<bool>(j, "whitened", path, "config");
+  // Files before the option have the paper's shared noise.
+  if (j.contains("shared_noise")) c.shared_noise = Get<bool>(j, "shared_noise", path, "config");
   c.jitter_u = Get<double>(j, "jitter_u", path, "config");
   c.jitter_f = Get<double>(j, "jitter_f", path, "config");
   c.jitter_y = Get<double>(j, "jitter_y", path, "config");

@@ -245,7 +245,7 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
   }
 
   // ---- Task level: marginals, ELL.
-  const double sigma0 = Softplus(v.rho_0()) + config.noise_floor;
+  const double sigma0 = config.shared_noise ? Softplus(v.rho_0()) + config.noise_floor : 0.0;
   for (Index t = 0; t < F; ++t) ws->tau(t) = Softplus(v.rho_t()(t)) + config.noise_floor + sigma0;
   const auto W = v.W();
   auto task_mean = ws->task_mean.leftCols(B);
@@ -291,7 +291,7 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     tau_bar_sum += tau_bar(t);
     tau_bar(t) *= Logistic(v.rho_t()(t));
   }
-  gv.rho_0() = tau_bar_sum * Logistic(v.rho_0());
+  gv.rho_0() = config.shared_noise ? tau_bar_sum * Logistic(v.rho_0()) : 0.0;
 
   // ---- Backward: per latent.
   const double x_sqnorm_sum = x_sqnorm.sum();

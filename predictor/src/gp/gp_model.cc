@@ -120,7 +120,7 @@ GpHyper CalcGpHyper(const GpConfig& config, const GpConstBlockView& view) {
       hp.linear.array() *= view.rho_o().unaryExpr([](double x) { return Softplus(x); }).array();
     }
   }
-  const double sigma0 = Softplus(view.rho_0()) + config.noise_floor;
+  const double sigma0 = config.shared_noise ? Softplus(view.rho_0()) + config.noise_floor : 0.0;
   hp.tau =
       view.rho_t().unaryExpr([&](double x) { return Softplus(x) + config.noise_floor + sigma0; });
   return hp;

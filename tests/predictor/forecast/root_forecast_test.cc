@@ -34,6 +34,15 @@ using ::testing::HasSubstr;
 using ::testing::ThrowsMessage;
 constexpr double kPi = std::numbers::pi;
 
+// a aᵀ entry by entry (Eigen's vectorised 3 x 1 outer product trips GCC 12's -Warray-bounds).
+Matrix3d Outer(const Vector3d& a) {
+  Matrix3d m;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m(i, j) = a(i) * a(j);
+  }
+  return m;
+}
+
 Matrix3d RotY(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
 
 // A walk that turns at a constant rate: per 50 Hz frame, the root turns by w about +y and moves
@@ -124,7 +133,7 @@ TEST(RootForecastTest, OccupancyFollowsTheRootForecastAndItsLinearisedYaw) {
   occ_H.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, 2));
   occ_H.cov_p_HJ.assign(F + 1, std::vector<Matrix3d>(2, Matrix3d::Zero()));
   for (int k = 0; k <= F; ++k) {
-    occ_H.mean_p_HJ[k].col(0).setZero();        // joint 0 at the root
+    occ_H.mean_p_HJ[k].col(0).setZero();         // joint 0 at the root
     occ_H.mean_p_HJ[k].col(1) << 0.5, 1.0, 0.0;  // joint 1 above and beside it
     occ_H.cov_p_HJ[k][1] = 0.01 * Matrix3d::Identity();
   }
@@ -149,14 +158,13 @@ TEST(RootForecastTest, OccupancyFollowsTheRootForecastAndItsLinearisedYaw) {
   const Vector3d r = R3 * Vector3d(0.5, 1.0, 0);
   EXPECT_TRUE(occ.mean_p_HJ[3].col(1).isApprox(p3 + r, 1e-12));
   const Vector3d t = Vector3d::UnitY().cross(r);
-  const Matrix3d expected = 0.01 * Matrix3d::Identity() + 0.04 * forward * forward.transpose() +
-                            0.01 * lateral * lateral.transpose() + 0.09 * t * t.transpose();
+  const Matrix3d expected =
+      0.01 * Matrix3d::Identity() + 0.04 * Outer(forward) + 0.01 * Outer(lateral) + 0.09 * Outer(t);
   EXPECT_TRUE(testing::CompareMatrices(occ.cov_p_HJ[3][1], expected, 1e-14));
   EXPECT_NEAR(occ.sigma_p_HJ[3](0, 1), std::sqrt(expected(0, 0)), 1e-14);
   // The yaw's variance does not move a joint on the vertical axis through the root.
-  EXPECT_TRUE(testing::CompareMatrices(
-      occ.cov_p_HJ[3][0],
-      0.04 * forward * forward.transpose() + 0.01 * lateral * lateral.transpose(), 1e-14));
+  EXPECT_TRUE(testing::CompareMatrices(occ.cov_p_HJ[3][0],
+                                       0.04 * Outer(forward) + 0.01 * Outer(lateral), 1e-14));
   root.num_steps = 2;
   EXPECT_THROW(ApplyRootForecast(occ_H, root, X_AH, Vector3d::UnitY()), std::invalid_argument);
 }
@@ -342,10 +350,11 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   const int s0 = static_cast<int>(std::floor(0.8 * T0));
   EXPECT_EQ(windows.values[0].col(1), set.motions[0].values.col(2 * (s0 + 1)));
   PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
-                                            "models" / "p1_6d.fsgp");
+                                            "models" / "p1_6d_paper.fsgp");
   model.calibration = {};
   CalibrationOptions options;
   options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  options.widen_only = false;
   const CalibrationCoverage before = CalcCalibrationCoverage(model, windows, options);
   model.calibration = FitModelCalibration(model, windows, options);
   ASSERT_EQ(model.calibration.feature_scale.size(), 50u);
@@ -357,6 +366,15 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
     // On its own fitting windows the coverage is the quantile's up to ties and one value.
     EXPECT_NEAR(after.feature[k], 0.95, 0.005) << k;
     EXPECT_NEAR(after.position[k], 0.95, 0.01) << k;
+  }
+  // Widen-only factors are max(1, the free ones).
+  options.widen_only = true;
+  PredictorModel plain = model;
+  plain.calibration = {};
+  const ModelCalibration widen = FitModelCalibration(plain, windows, options);
+  for (int k = 0; k < 50; ++k) {
+    EXPECT_EQ(widen.position_scale[k], std::max(1.0, model.calibration.position_scale[k])) << k;
+    EXPECT_EQ(widen.feature_scale[k], model.calibration.feature_scale[k]) << k;
   }
 }
 

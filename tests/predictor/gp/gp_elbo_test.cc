@@ -110,6 +110,8 @@ std::vector<Range> Groups(const GpConfig& c, const GpLayout& l) {
                           {"C", l.chol, L * M * M, true}};
   if (l.rho_v >= 0) r.push_back({"rho_v", l.rho_v, L});
   if (l.rho_o >= 0) r.push_back({"rho_o", l.rho_o, L});
+  // Without the shared noise rho_0 is unused (checked separately).
+  if (!c.shared_noise) std::erase_if(r, [](const Range& x) { return x.name == "rho_0"; });
   return r;
 }
 
@@ -159,6 +161,28 @@ TEST(GpElboGradient, UnwhitenedSharedZ) { CheckGradients(SmallConfig(false, true
 TEST(GpElboGradient, UnwhitenedPerLatentZ) {
   CheckGradients(SmallConfig(false, false), kFdTolerance);
 }
+TEST(GpElboGradient, PerTaskNoiseOnly) {
+  GpConfig config = SmallConfig(true, true);
+  config.shared_noise = false;
+  CheckGradients(config, kFdTolerance);
+  // rho_0 neither enters the ELBO nor gets a gradient; tau is sp(rho_t) + floor alone.
+  const Problem p = MakeProblem(config);
+  GpParameters params = RandomParameters(p);
+  GpWorkspace ws(config, 16);
+  std::vector<double> grad(params.layout().size);
+  ASSERT_TRUE(CalcGroupElbo(config, params.layout(), params.group(0), p.XB, p.YB, p.X.cols(), &ws,
+                            grad.data())
+                  .ok);
+  EXPECT_EQ(grad[params.layout().rho_0], 0.0);
+  const double elbo = ws.elbo;
+  params.view(0).rho_0() = 3.0;
+  EXPECT_EQ(Elbo(p, params, &ws), elbo);
+  const GpHyper hp = CalcGpHyper(config, params.view(0));
+  EXPECT_EQ(hp.tau(2), internal::Softplus(params.view(0).rho_t()(2)) + config.noise_floor);
+  config.shared_noise = true;
+  EXPECT_GT(CalcGpHyper(config, params.view(0)).tau(2), hp.tau(2) + 1.0);
+}
+
 TEST(GpElboGradient, KernelsAndLinearForms) {
   for (GpKernel k : {GpKernel::kMatern32, GpKernel::kMatern52, GpKernel::kRbf}) {
     for (int form = 0; form < 3; ++form) {

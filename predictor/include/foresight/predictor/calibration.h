@@ -3,7 +3,8 @@
 //
 //  - feature_scale[k]: the 95 % quantile over held-out windows and groups of |y - mean| / sd at
 //    step k, divided by 1.96, so that every group's central 95 % interval covers 95 %.
-//  - position_scale[k]: with feature_scale applied and the root carried along (the model's
+//  - position_scale[k] (>= 1 unless widen_only is false): with feature_scale applied and the root
+//  carried along (the model's
 //    learned root if it has one, else constant velocity), the 95 % quantile over windows and
 //    joints of |p_true - mean| / sigma_max at step k, divided by kappa = 2.80, so that 95 % of
 //    true joints fall inside the 2.80 sigma_max spheres the simulation's regions are built from.
@@ -45,6 +46,11 @@ struct CalibrationOptions {
   std::uint64_t seed = 0;
   std::vector<int> joints;            ///< joints whose coverage counts; empty = all 32
   double root_acceleration_sd = 0.5;  ///< the constant-velocity root's, for a model without root
+  /// position_scale >= 1 (safety.md 3.3's c_k >= 1): the held-out tails of the training
+  /// sequences are calmer than the test subjects' clips (on P1's test windows, factors fitted on
+  /// them below 1 lower the 2 s sphere coverage from 0.935 to 0.912), so the regions the robot
+  /// acts on are only ever widened by them.
+  bool widen_only = true;
 };
 
 /// The factors for model (its own calibration is ignored) from windows.

@@ -1,6 +1,8 @@
 // The evaluation protocols of evaluation.md sections 6 and 7 over a whole test set: P1
 // (probabilistic and stochastic metrics on joint positions) and P2 (deterministic mean angle
-// error), for the GP and for the baselines, all plugged in through one Forecaster interface.
+// error), for the GP and for the baselines, all plugged in through one Forecaster interface;
+// and p1g (issue 10): P1's windows in the frame of the last observed root pose with the root
+// motion kept, for root models over the GP's body occupancy (section "P1g" below).
 //
 //   const PredictorModel model = LoadPredictorModel(path);
 //   const MotionSet test = LoadMotions(root, TestSubjects(Protocol::kP1));
@@ -19,9 +21,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -31,6 +36,9 @@
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/metrics.h"
 #include "foresight/predictor/model_file.h"
+#include "foresight/predictor/root_forecast.h"
+#include "foresight/predictor/root_motion.h"
+#include "foresight/predictor/root_trajectory.h"
 
 namespace foresight {
 
@@ -156,7 +164,8 @@ using ProgressCallback =
 
 struct EvaluationOptions {
   /// N per window for the sampling methods: KDE NLL and coverage use all, P2 uses all (its
-  /// default is set by the caller to 50). Deterministic methods draw 1.
+  /// default is set by the caller to 50), p1g's body occupancy uses all (the caller's default
+  /// is the simulation's 200). Deterministic methods draw 1.
   int num_samples = 1000;
   int num_stochastic_samples = 50;  ///< the first K for CRPS and ADE/FDE/APD (P1)
   bool upsample = true;             ///< HT's x2 upsampling for ADE and APD (7.5)
@@ -239,6 +248,145 @@ PositionSamples FeaturesToPositions(Representation rep,
                                     const std::vector<Eigen::MatrixXd>& samples);
 
 // ---------------------------------------------------------------------------------------------
+// P1g: P1's windows with the root motion kept (issue 10)
+//
+// Frame L is the heading frame of a window's last observed root pose: the pose X_AH of
+// root_trajectory.h (heading and horizontal position of the integrated root, tilt dropped) at
+// the last observed 25 Hz frame, with archive axes: +y up, +z the person's heading, +x = up x
+// forward (lateral), origin at the root's horizontal position. The truth of future step k is the
+// body FK p_HJ of the archive frame (root rotation identity, as P1) placed by the integrated root
+// pose of that frame: p_LJ = X_AL⁻¹ X_AH,k p_HJ. The 25 Hz frame s is the file's 50 Hz frame 2 s.
+// Methods produce an Occupancy in L (mean and covariance per joint and step); the metrics use
+// its mean and marginal sigma only, so they are the same for a sampled or a linearised
+// occupancy.
+//
+//   const MotionSet test_50hz = LoadMotions(root, TestSubjects(Protocol::kP1),
+//                                           LoadOptions{.downsample_to_25hz = false});
+//   const TestWindowSelection selection = SelectP1TestWindows(DownsampleMotionSet(test_50hz));
+//   const auto predictor = std::make_shared<const MotionPredictor>(model);
+//   const GlobalMethodList methods = MakeP1gMethods(model, &notes);
+//   const P1gResult result = EvaluateP1g(methods, predictor, test_50hz, selection, options);
+
+/// The 25 Hz copy of a 50 Hz MotionSet (DownsampleTo25Hz of every motion; sequence indices,
+/// missing and excluded lists unchanged), for window selections over the same sequences.
+/// @throws std::invalid_argument if a motion is not at 50 Hz
+MotionSet DownsampleMotionSet(const MotionSet& motions_50hz);
+
+/// One window in frame L (see above), built from a 50 Hz recording.
+struct GlobalWindow {
+  Eigen::MatrixXd past_values;               ///< (99 x H) observed 25 Hz archive frames
+  std::vector<Eigen::Isometry3d> past_X_LH;  ///< (H) root pose of each observed frame in L
+                                             ///< (oldest first, back() = identity)
+  std::vector<Eigen::Matrix3Xd> true_p_LJ;   ///< (F) (3 x 32) true positions, steps 1..F [m]
+  Eigen::Matrix3Xd true_root_path;           ///< (3 x F) CalcRelativeRootPath of the future
+                                             ///< poses: forward, lateral [m], yaw [rad]
+};
+
+/// The window of motion_50hz whose first observed 25 Hz frame is start: inputs 25 Hz frames
+/// start .. start+H-1, targets start+H .. start+H+F-1 (50 Hz frames twice those).
+/// @param[in] root IntegrateRootTrajectory(motion_50hz.values, 0, last) of the whole recording
+/// @throws std::invalid_argument if the window does not fit, root is shorter than the motion, or
+///   the motion is not at 50 Hz
+GlobalWindow MakeGlobalWindow(const Motion& motion_50hz, const RootTrajectory& root, int start,
+                              int num_input_frames, int num_output_frames);
+
+/// How a p1g method moves the root over the horizon.
+enum class GlobalRootMethod {
+  kStill,             ///< the root stays at the last observed pose
+  kConstantVelocity,  ///< ApplyRootMotion (root_motion.h)
+  kLearned,           ///< RootForecaster + ApplyRootForecast (root_forecast.h)
+};
+/// "still", "constant_velocity", "learned".
+std::string GlobalRootMethodToString(GlobalRootMethod method);
+
+/// One p1g method: a body (the last observed pose, or the GP's occupancy in H) and a root model.
+struct GlobalMethod {
+  std::string name;         ///< key in metrics.json: "zero_velocity", "learned_root", ...
+  std::string description;  ///< one line for reports
+  bool gp_body = true;      ///< false: every step is the last observed pose, covariance 0
+  GlobalRootMethod root = GlobalRootMethod::kStill;
+  RootMotionOptions constant_velocity;                 ///< kConstantVelocity; up must be +y
+  std::shared_ptr<const RootForecaster> learned_root;  ///< kLearned, non-null
+  /// (F) or empty: step k's sigma (and sqrt of the covariance) multiplied by
+  /// position_scale[k - 1] after the root is applied (ModelCalibration::position_scale).
+  std::vector<double> position_scale;
+};
+using GlobalMethodList = std::vector<GlobalMethod>;
+
+/// The p1g methods of a model: zero_velocity (last pose, root still); constant_velocity (GP
+/// body, ApplyRootMotion with the default RootMotionOptions but up = +y); learned_root (GP
+/// body, the model's root forecaster) if the model has one, else a line in *notes saying it
+/// was left out; and, if the model has position calibration factors, the default root method
+/// again with them applied ("..._calibrated"). notes may be null.
+/// @throws InputError if the model's root forecaster has another horizon than its body
+GlobalMethodList MakeP1gMethods(const PredictorModel& model, std::vector<std::string>* notes);
+
+/// The occupancy of the last observed frame (99 values) held for F steps: FK p_HJ at every
+/// step, covariance 0.
+Occupancy MakeStillOccupancy(const Eigen::Ref<const Eigen::VectorXd>& last_values,
+                             int num_output_frames);
+
+/// Method's occupancy in L for window, from the body occupancy in H (body_H: the GP's for a
+/// gp_body method, ignored otherwise). @throws std::invalid_argument if a size disagrees or the
+/// method is inconsistent (kLearned without a forecaster)
+Occupancy CalcGlobalOccupancy(const GlobalMethod& method, const Occupancy& body_H,
+                              const GlobalWindow& window);
+
+/// p1g metrics of one window, per future step k = 1..F (index k - 1). Joints: the 16 kept ones
+/// (KeptJoints()); the root is joint 0 of the occupancy (the FK's root sits at H's origin).
+struct GlobalWindowMetrics {
+  Eigen::VectorXd root_error;     ///< (F) horizontal |mean - true| of the root [m]
+  Eigen::VectorXd root_covered;   ///< (F) 1 if the true root is inside its sphere, else 0
+  Eigen::VectorXd root_radius;    ///< (F) the root sphere's radius kappa max_i sigma_i [m]
+  Eigen::VectorXd mpjpe;          ///< (F) mean over joints of |mean - true| [m]
+  Eigen::VectorXd crps;           ///< (F) Gaussian CRPS, mean over joints and x, y, z [m]
+  Eigen::VectorXd coverage;       ///< (F) fraction of joints inside their sphere
+  Eigen::VectorXd coverage_axis;  ///< (F) fraction of (joint, axis) with |error| <= 1.96 sigma
+  Eigen::VectorXd radius;         ///< (F) mean over joints of kappa max_i sigma_i [m]
+};
+
+/// The metrics of one window. Spheres are the simulation's regions: centre the mean, radius
+/// kappa max_i sigma_i (Occupancy::CalcRadius95), inside when |true - mean| <= radius. CRPS per
+/// coordinate in L's axes is the closed form of N(mean, sigma²):
+/// sigma (z (2 Phi(z) - 1) + 2 phi(z) - 1/sqrt(pi)), z = (y - mean) / sigma; |y - mean| when
+/// sigma = 0 (a point forecast).
+/// @param[in] occupancy_L steps 0..F in L; @param[in] true_p_LJ (F) (3 x 32) steps 1..F
+/// @throws std::invalid_argument if the step or joint counts disagree
+GlobalWindowMetrics CalcGlobalWindowMetrics(const Occupancy& occupancy_L,
+                                            std::span<const Eigen::Matrix3Xd> true_p_LJ,
+                                            double kappa = 2.80);
+
+/// Means over windows of GlobalWindowMetrics (same field meanings) and the root's ADE.
+struct GlobalMetricCurves {
+  int num_windows = 0;
+  GlobalWindowMetrics mean;  ///< each curve the mean over windows (root_covered: coverage)
+  Eigen::VectorXd root_ade;  ///< (F) mean of root_error over steps 1..k
+};
+
+struct P1gSummary {
+  GlobalMetricCurves all;                           ///< every window
+  std::map<std::string, GlobalMetricCurves> group;  ///< per action
+};
+
+using P1gMethodResult = MethodResult<P1gSummary>;
+using P1gResult = ProtocolResult<P1gSummary>;
+
+/// The steps p1g reports: 10, 25, 50 (0.4, 1 and 2 s at 25 Hz).
+inline constexpr std::array<int, 3> kP1gReportSteps = {10, 25, 50};
+
+/// p1g over the windows of selection (SelectP1TestWindows of DownsampleMotionSet(test_50hz)):
+/// per window, the GP body occupancy (CalcOccupancy, options.num_samples samples, coherent,
+/// seed DeriveWindowSeed(options.seed, w, 0)) once, shared by every gp_body method, then each
+/// method's CalcGlobalOccupancy and CalcGlobalWindowMetrics; means in window order, per action.
+/// options: num_samples, seed, num_threads, max_windows (the first K windows) and progress are
+/// used. predictor may be null if no method has a GP body.
+/// @throws std::invalid_argument if options are invalid, there are no methods or windows, or
+/// the predictor's window shape is not the selection's
+P1gResult EvaluateP1g(const GlobalMethodList& methods,
+                      std::shared_ptr<const MotionPredictor> predictor, const MotionSet& test_50hz,
+                      const TestWindowSelection& selection, const EvaluationOptions& options);
+
+// ---------------------------------------------------------------------------------------------
 // Efficiency
 
 struct EfficiencyNumbers {
@@ -261,7 +409,7 @@ EfficiencyNumbers MeasureEfficiency(const MotionPredictor& predictor,
 
 /// Everything about the run that is not a metric: printed into metrics.json and report.md.
 struct EvaluationRunInfo {
-  std::string protocol;  ///< "p1" or "p2"
+  std::string protocol;  ///< "p1", "p1g" or "p2"
   std::string model_path;
   std::string data_root;
   std::string command;
@@ -279,5 +427,14 @@ std::string P2ResultToJson(const P2Result& result, const EvaluationRunInfo& info
 /// report.md: paper-style tables with the published rows beside ours, and a short reading.
 std::string P1ResultToMarkdown(const P1Result& result, const EvaluationRunInfo& info);
 std::string P2ResultToMarkdown(const P2Result& result, const EvaluationRunInfo& info);
+/// metrics.json of a p1g run: "configuration", "selection", "notes", "report_steps",
+/// "methods": {name: {"overall": {"curves": {...}, "at": {"0.40s": {...}, ...}},
+/// "per_action": {...}}}. notes: what was left out or assumed (MakeP1gMethods' notes).
+std::string P1gResultToJson(const P1gResult& result, const EvaluationRunInfo& info,
+                            const std::vector<std::string>& notes);
+/// report.md of a p1g run: overall, walking, walkingdog and walkingtogether at 0.4 / 1 / 2 s,
+/// and the 2 s numbers of every action.
+std::string P1gResultToMarkdown(const P1gResult& result, const EvaluationRunInfo& info,
+                                const std::vector<std::string>& notes);
 
 }  // namespace foresight

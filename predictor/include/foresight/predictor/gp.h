@@ -57,10 +57,14 @@ struct GpConfig {
   bool scaled_linear = false;   ///< v = sp(ρ_o)·sp(ρ_v) (GPyTorch's ScaleKernel(Linear))
   bool shared_inducing = true;  ///< one Z for all latents, else one set per latent
   bool whitened = true;         ///< whitened q(v_l), else q(u_l) (unwhitened)
-  double jitter_u = 1e-6;       ///< ε_u on diag k(Z, Z) before its Cholesky
-  double jitter_f = 1e-6;       ///< ε_f on each latent's prior variance at a data/test input
-  double jitter_y = 1e-6;       ///< ε_y on each task's marginal variance
-  double noise_floor = 1e-4;    ///< added to sp(ρ_t) and sp(ρ_0)
+  /// The paper's likelihood τ_t = σ_t² + σ_0² (true), or per-task noise only, τ_t = σ_t²
+  /// (false; ρ_0 stays in the layout, unused, gradient 0): gp-model.md 10's configuration point,
+  /// since σ_0² on every step over-covers the first steps.
+  bool shared_noise = true;
+  double jitter_u = 1e-6;     ///< ε_u on diag k(Z, Z) before its Cholesky
+  double jitter_f = 1e-6;     ///< ε_f on each latent's prior variance at a data/test input
+  double jitter_y = 1e-6;     ///< ε_y on each task's marginal variance
+  double noise_floor = 1e-4;  ///< added to sp(ρ_t) and sp(ρ_0)
   double cholesky_retry_jitter = 1e-8;  ///< retry i (1-based) adds this·10^(i−1) to the diagonal
   int cholesky_max_retries = 3;         ///< then the factorisation fails (GPyTorch's max_tries)
 
