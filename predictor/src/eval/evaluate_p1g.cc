@@ -220,7 +220,14 @@ GlobalMethodList MakeP1gMethods(const PredictorModel& model, std::vector<std::st
         "learned_root left out: the model has no root forecaster (foresight train trains one "
         "beside the body)");
   }
-  if (!model.calibration.position_scale.empty()) {
+  const auto& scale = model.calibration.position_scale;
+  const bool widens = std::any_of(scale.begin(), scale.end(), [](double c) { return c != 1.0; });
+  if (!scale.empty() && !widens && notes != nullptr) {
+    notes->push_back(methods.back().name +
+                     " is the model as the simulation uses it: its position calibration factors "
+                     "are all 1");
+  }
+  if (widens) {
     GlobalMethod calibrated = methods.back();
     calibrated.name += "_calibrated";
     calibrated.description += ", with the model's per-step position calibration";
