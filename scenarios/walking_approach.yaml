@@ -39,9 +39,8 @@ recording:
 predictor:
   forecaster: gp              # the trained GP predictor (none: no prediction)
   model: ""                   # empty: the committed default, models/p1_6d.fsgp
-  samples: 200                # occupancy samples per update
-  sampling: coherent
+  occupancy: linearized       # body forecast to positions to first order (sampled: 200 draws)
   update_period: 0.04         # [s] 25 Hz, like the data
   kappa: 2.80                 # region radius = kappa * sigma + body radius + Z_d (safety.md 3.2)
-  root_motion: true           # the forecast walks with the person (constant-velocity root)
-  root_acceleration_sd: 0.5   # [m/s^2] growing uncertainty of that root model
+  root_motion: true           # the forecast walks with the person
+  root_model: auto            # the model's learned root forecaster (constant_velocity: the baseline)

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Per-step interval coverage of P1 evaluations side by side (issue 10: before and after the
 per-step calibration).
 

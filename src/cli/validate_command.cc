@@ -1,7 +1,7 @@
 // `foresight validate SCENARIO.yaml [--data DIR]`: reads and checks a scenario exactly as
 // `foresight run` does before it starts (scenario.h), then prints "ok". A bad scenario is an
 // InputError "file:line:col: problem", which main() prints and maps to exit code 2. The
-// predictor's model file must exist too (it is loaded only by `run`).
+// predictor's model file is loaded and checked against the scenario too.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -25,7 +25,7 @@ void RunValidateCommand(const ValidateCommandOptions& options) {
   const auto root = ResolveDataRoot(options.data);
   const sim::Scenario scenario = sim::ReadScenario(options.scenario, root);
   if (scenario.predictor.forecaster != sim::ForecasterKind::kNone) {
-    sim::ResolveModelPath(scenario.predictor.model, scenario.source);
+    sim::LoadScenarioModel(scenario.predictor, scenario.source);
   }
   if (options.print_resolved) std::fputs(sim::WriteScenarioYaml(scenario).c_str(), stdout);
   std::printf("ok\n");

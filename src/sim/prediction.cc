@@ -62,6 +62,26 @@ std::filesystem::path ResolveModelPath(const std::string& model,
                        "' not found (looked at " + looked + ")");
 }
 
+PredictorModel LoadScenarioModel(const PredictorOptions& options,
+                                 const std::filesystem::path& scenario_file,
+                                 std::filesystem::path* resolved) {
+  const std::filesystem::path path = ResolveModelPath(options.model, scenario_file);
+  if (resolved != nullptr) *resolved = path;
+  PredictorModel model;
+  try {
+    model = LoadPredictorModel(path);
+  } catch (const std::exception& e) {
+    throw InputError(scenario_file, 0, std::string("predictor.model: ") + e.what());
+  }
+  if (options.root_model == "learned" && !model.root.has_value()) {
+    throw InputError(scenario_file, 0,
+                     "predictor.root_model is 'learned' but " + path.string() +
+                         " has no root forecaster (train one with foresight train, or use "
+                         "root_model: auto)");
+  }
+  return model;
+}
+
 Eigen::MatrixXd BuildInputWindow(const Motion& motion, int start_frame, int keyframe,
                                  int num_input_frames) {
   FORESIGHT_THROW_UNLESS(num_input_frames >= 1);

@@ -81,12 +81,12 @@ RunForecaster::RunForecaster(const Scenario& scenario, const Motion& motion,
   std::string error;
   FORESIGHT_THROW_UNLESS(region_options_.IsValid(&error), error);
   if (source_ != ForecastSource::kGp) return;
-  model_path_ = ResolveModelPath(scenario.predictor.model, scenario.source);
+  PredictorModel model = LoadScenarioModel(scenario.predictor, scenario.source, &model_path_);
   try {
-    gp_ = std::make_unique<HumanPredictor>(MotionPredictor(LoadPredictorModel(model_path_)),
-                                           scenario.predictor, region_options_);
+    gp_ = std::make_unique<HumanPredictor>(MotionPredictor(std::move(model)), scenario.predictor,
+                                           region_options_);
   } catch (const std::exception& e) {
-    // InputError (a corrupt file) or a model that loads but cannot be factorised.
+    // A model that loads but cannot be factorised.
     throw InputError(scenario.source, 0, std::string("predictor.model: ") + e.what());
   }
 }

@@ -156,6 +156,12 @@ foresight_cli_test(cli_validate_unknown_key RC 2
 foresight_cli_test(cli_validate_missing_model RC 2
   CMD validate ${_testdata}/scenarios/missing_model.yaml
   EXPECT "error: .*missing_model.yaml: predictor.model 'models/no_such_model.fsgp' not found")
+foresight_cli_test(cli_validate_learned_root_without_one RC 2
+  CMD validate ${_testdata}/scenarios/learned_root_without_one.yaml
+  EXPECT "error: .*learned_root_without_one.yaml: predictor.root_model is 'learned' but .*p1_6d_paper.fsgp has no root forecaster")
+foresight_cli_test(cli_run_learned_root_without_one RC 2
+  CMD run ${_testdata}/scenarios/learned_root_without_one.yaml --out ${_scratch}/never_run --no-video
+  EXPECT "error: .*learned_root_without_one.yaml: predictor.root_model is 'learned' but .*p1_6d_paper.fsgp has no root forecaster")
 foresight_cli_test(cli_validate_print RC 0
   CMD validate ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --print
   EXPECT "predictor:" "forecaster: gp" "regions: true" "ok")

@@ -35,6 +35,13 @@ namespace foresight::sim {
 /// The committed default model, <source tree>/models/p1_6d.fsgp.
 std::filesystem::path DefaultModelPath();
 
+/// Loads the predictor model of a scenario (ResolveModelPath) and checks it against the
+/// scenario's predictor section. @throws InputError naming the scenario file if the model is
+/// missing or unreadable, or if predictor.root_model is "learned" and it has no root forecaster
+PredictorModel LoadScenarioModel(const PredictorOptions& options,
+                                 const std::filesystem::path& scenario_file,
+                                 std::filesystem::path* resolved = nullptr);
+
 /// The distinct joints of HumanPartTable (17), in table order: the joints the regions are built
 /// from and the prediction metrics count.
 const std::vector<int>& PartJoints();
