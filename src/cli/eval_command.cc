@@ -128,6 +128,15 @@ void PrintP1gScope(const P1gResult& r, const std::string& scope) {
   }
 }
 
+// The test files this copy of the archive lacks, and those left out on purpose.
+void PrintMissingAndExcluded(const MotionSet& test) {
+  std::vector<std::string> missing, excluded;
+  for (const auto& id : test.missing) missing.push_back(id.ToString());
+  for (const auto& id : test.excluded) excluded.push_back(id.ToString());
+  std::printf("missing files (%zu): %s\nexcluded: %s\n", missing.size(), Join(missing).c_str(),
+              Join(excluded).c_str());
+}
+
 // The options every protocol shares, with a progress line; default_samples when --samples is
 // not given.
 EvaluationOptions MakeEvaluationOptions(const EvalCommandOptions& o, int default_samples) {
@@ -186,11 +195,7 @@ void RunP1gEvalCommand(const EvalCommandOptions& o, const std::string& command_l
               selection.num_windows());
   if (o.max_windows > 0) std::printf(" (evaluating the first %d)", o.max_windows);
   std::printf("\n");
-  std::vector<std::string> missing, excluded;
-  for (const auto& id : test_50hz.missing) missing.push_back(id.ToString());
-  for (const auto& id : test_50hz.excluded) excluded.push_back(id.ToString());
-  std::printf("missing files (%zu): %s\nexcluded: %s\n", missing.size(), Join(missing).c_str(),
-              Join(excluded).c_str());
+  PrintMissingAndExcluded(test_50hz);
   std::printf("methods:");
   for (const auto& m : methods) std::printf(" %s", m.name.c_str());
   std::printf("\n");
@@ -271,11 +276,7 @@ void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line
                 protocol == Protocol::kP2 ? " per action" : "");
   }
   std::printf("\n");
-  std::vector<std::string> missing, excluded;
-  for (const auto& id : test.missing) missing.push_back(id.ToString());
-  for (const auto& id : test.excluded) excluded.push_back(id.ToString());
-  std::printf("missing files (%zu): %s\nexcluded: %s\n", missing.size(), Join(missing).c_str(),
-              Join(excluded).c_str());
+  PrintMissingAndExcluded(test);
   for (const auto& [action, reason] : selection.skipped_actions) {
     std::printf("skipped action %s: %s\n", action.c_str(), reason.c_str());
   }

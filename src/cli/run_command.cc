@@ -7,7 +7,10 @@
 // predictor.forecaster to none (which only modes none and reactive consult: the predictive
 // modes bring their forecaster, run_forecast.h). Ctrl-C stops the run
 // cleanly: the outputs are still written, with "complete": false, and the exit code is 130. A video
-// failure exits with code 1 after the logs are written.
+// failure exits with code 1 after the logs are written. The run owns DIR (run_folder.h): a DIR
+// another running `foresight run` holds is refused (exit 2, naming DIR and its PID), a stale lock
+// of a killed run is taken over with a warning, and a previous run's outputs are removed before
+// simulating; other files in DIR are left alone.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -127,7 +130,13 @@ void SetupRunCommand(CLI::App& app) {
   cmd->add_option("scenario", options->scenario, "Scenario YAML file")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out", options->out, "Output directory (created if missing)")->required();
+  cmd->add_option("--out", options->out,
+                  "Output directory (created if missing). The run owns it: a previous run's "
+                  "video.mp4, log.csv, summary.json, scenario.yaml (and their temporary files) "
+                  "are removed before simulating, other files are left alone; a folder held by "
+                  "another running 'foresight run' (lock file .foresight.lock) is refused with "
+                  "exit code 2, a stale lock of a killed run is taken over with a warning")
+      ->required();
   cmd->add_option("--data", options->data,
                   "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)")
       ->check(CLI::ExistingDirectory);

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "foresight/predictor/file_util.h"
 #include "foresight/sim/mujoco_version.h"
+#include "foresight/sim/run_folder.h"
 #include "foresight/sim/run_loop.h"
 #include "foresight/sim/scene.h"
 #include "json_util.h"
@@ -50,8 +52,10 @@ void WriteOutputs(const std::filesystem::path& out_dir, const std::string& log_c
   WriteFileAtomically(out_dir / "summary.json", summary.ToJson().dump(2) + "\n");
 }
 
-/// The run whose outputs a MuJoCo error (which exits the process) still writes.
+/// The run whose outputs a MuJoCo error (which exits the process) still writes, and the lock
+/// it then releases.
 const RunState* g_running = nullptr;
+RunFolderLock* g_lock = nullptr;
 
 void OnMujocoFatal(const char* message) {
   if (g_running == nullptr) return;
@@ -63,6 +67,7 @@ void OnMujocoFatal(const char* message) {
   } catch (...) {
     // Exiting anyway; nothing more can be done.
   }
+  if (g_lock != nullptr) g_lock->Release();
 }
 
 void PrintProgress(const RunState& state, Clock::time_point wall_start) {
@@ -133,16 +138,35 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   ResetMujocoWarningMessages();
   SetMujocoContext(scenario.source.string() + " (setup)");
 
-  // Everything that can fail on bad input fails here, before any output.
+  // The folder is the run's from here to the end (run_folder.h): a folder another run holds is
+  // refused before the set-up; the lock is released however this function ends.
+  RunFolderLock lock(options.out_dir);
+
+  // Everything that can fail on bad input fails here, before any output (the lock then removes
+  // the folder again if it created it).
   RunState state(scenario, options);
 
-  std::filesystem::create_directories(options.out_dir);
+  // Nothing of a previous run stays beside this run's outputs; other files are left alone. Said
+  // on stderr for the files this run does not replace (a video, a killed writer's temp files).
+  const bool writes_video = scenario.recording.video && !options.no_video;
+  std::string not_replaced;
+  for (const std::string& name : RemovePreviousRunOutputs(options.out_dir)) {
+    if (name == "log.csv" || name == "summary.json" || name == "scenario.yaml") continue;
+    if (name == "video.mp4" && writes_video) continue;
+    not_replaced += (not_replaced.empty() ? "" : ", ") + name;
+  }
+  if (!not_replaced.empty()) {
+    std::fprintf(stderr, "%s: removed the previous run's %s (not written by this run)\n",
+                 options.out_dir.string().c_str(), not_replaced.c_str());
+  }
   WriteFileAtomically(options.out_dir / "scenario.yaml", WriteScenarioYaml(scenario));
   g_running = &state;
+  g_lock = &lock;
   SetMujocoFatalHook(OnMujocoFatal);
   struct HookReset {
     ~HookReset() {
       g_running = nullptr;
+      g_lock = nullptr;
       SetMujocoFatalHook(nullptr);
     }
   } hook_reset;

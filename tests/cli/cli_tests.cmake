@@ -132,7 +132,8 @@ add_test(NAME cli_run_missing_model_writes_nothing
           ${_scratch}/run_missing_model_nothing ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_missing_model_writes_nothing PROPERTIES LABELS cli)
 foresight_cli_test(cli_run_help RC 0 CMD run --help
-  EXPECT "--model" "--no-predictor" "--controller" "constant_velocity")
+  EXPECT "--model" "--no-predictor" "--controller" "constant_velocity"
+         "previous run's video.mp4" "other files are left alone" "\\.foresight\\.lock")
 # --controller gp: the GP-driven predictive controller on the smoke scenario; the summary holds
 # every safety.md 7 block (hindsight, split violation time, stops and reroutes, task numbers).
 add_test(NAME cli_run_smoke_controller_gp

@@ -8,21 +8,12 @@
 
 namespace foresight::testing {
 
-PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed) {
-  MotionSet set;
-  set.motions.push_back(DownsampleTo25Hz(ReadMotion(DataRoot(), SequenceId{"S1", "walking", 1})));
-  PredictorModel model;
-  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
-  model.window = WindowOptions{H, F, 1};
-  GpConfig config;
-  config.input_size = H;
-  config.output_size = F;
-  config.num_inducing = 8;
-  model.params = GpParameters(config, model.norm.num_groups());
+void RandomizeGpParameters(std::uint64_t seed, GpParameters* params) {
+  const GpConfig& config = params->config();
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
-  for (int g = 0; g < model.params.num_groups(); ++g) {
-    GpBlockView v = model.params.view(g);
+  for (int g = 0; g < params->num_groups(); ++g) {
+    GpBlockView v = params->view(g);
     for (int s = 0; s < config.num_inducing_sets(); ++s) {
       v.Z(s) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
                                             [&] { return normal(rng); });
@@ -35,6 +26,20 @@ PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed) {
     v.rho_0() = -4.0;
     for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
   }
+}
+
+PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed) {
+  MotionSet set;
+  set.motions.push_back(DownsampleTo25Hz(ReadMotion(DataRoot(), SequenceId{"S1", "walking", 1})));
+  PredictorModel model;
+  model.norm = CalcFeatureNormalization(Representation::kSixD, set);
+  model.window = WindowOptions{H, F, 1};
+  GpConfig config;
+  config.input_size = H;
+  config.output_size = F;
+  config.num_inducing = 8;
+  model.params = GpParameters(config, model.norm.num_groups());
+  RandomizeGpParameters(seed, &model.params);
   model.provenance.training_subjects = {"S1"};
   model.provenance.training_files = {"S1/walking_1"};
   model.provenance.validation = "test";

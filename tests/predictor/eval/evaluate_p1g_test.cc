@@ -236,20 +236,7 @@ RootModel MakeRandomRootModel(std::uint64_t seed) {
   config.output_size = kF;
   config.num_inducing = 8;
   r.params = GpParameters(config, kNumRootComponents);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  for (int g = 0; g < kNumRootComponents; ++g) {
-    GpBlockView v = r.params.view(g);
-    v.Z(0) = Eigen::MatrixXd::NullaryExpr(config.input_size, config.num_inducing,
-                                          [&] { return normal(rng); });
-    v.W() = Eigen::MatrixXd::NullaryExpr(config.num_latents, config.output_size,
-                                         [&] { return 0.5 * normal(rng); });
-    v.m() = Eigen::MatrixXd::NullaryExpr(config.num_inducing, config.num_latents,
-                                         [&] { return normal(rng); });
-    v.rho_t().setConstant(-3.0);
-    v.rho_0() = -4.0;
-    for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
-  }
+  testing::RandomizeGpParameters(seed, &r.params);
   r.num_past_poses = kH;
   r.input_scale = Vector3d(0.3, 0.05, 0.2);
   r.output_scale = Vector3d(1.0, 0.3, 0.5);

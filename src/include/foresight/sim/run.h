@@ -23,6 +23,12 @@
 //   scenario.yaml  the resolved scenario (every default filled in)
 //   video.mp4      H.264 (recording.video and not RunOptions::no_video)
 //
+// The run owns the folder (run_folder.h): it holds the folder's lock file .foresight.lock from
+// before the set-up to the end (a folder another live run holds is refused with InputError), and
+// once the set-up has passed it removes every output of a previous run (the four names above and
+// their temporary files) before it simulates, so no stale file (a video from an earlier run with
+// video) sits beside this run's summary. Every other file in the folder is left alone.
+//
 // Prediction: every update_period (a multiple of the control period; ceil(steps / stride)
 // updates per run, 300 for 12 s at 25 Hz) the forecaster predicts from the newest replay
 // keyframe at or before t (GP seed PredictionSeed(scenario.seed, update index)); its regions go
@@ -73,7 +79,7 @@
 namespace foresight::sim {
 
 struct RunOptions {
-  std::filesystem::path out_dir;    ///< created if missing
+  std::filesystem::path out_dir;    ///< created if missing; locked for the run (run_folder.h)
   std::filesystem::path data_root;  ///< Human3.6M root (motion_io.h ResolveDataRoot)
   bool no_video = false;            ///< skip the video even if the scenario asks for one
   bool progress = false;            ///< a progress line on stderr (about once per second)
@@ -126,9 +132,11 @@ struct RunSummary {
   nlohmann::json ToJson() const;
 };
 
-/// Runs the scenario and writes the outputs. Errors before the run starts (bad data, an
+/// Runs the scenario and writes the outputs. A folder held by another live run throws InputError
+/// naming the folder and that run's PID. Errors before the run starts (bad data, an
 /// unreachable waypoint, an unknown camera, a missing or corrupt predictor model) throw
-/// InputError naming the scenario file and write nothing; an error during
+/// InputError naming the scenario file and change nothing in the folder (a folder the run
+/// created is removed again); an error during
 /// the run writes the outputs with "complete": false and is rethrown. A video failure is reported
 /// in summary.video_error and on stderr, and the logs are still written.
 /// @throws InputError for bad input, std::exception for failures mid-run
