@@ -111,6 +111,16 @@ add_test(NAME cli_run_smoke
   COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet && test -s \"$0/log.csv\" && test -s \"$0/scenario.yaml\" && grep -q '\"complete\": true' \"$0/summary.json\" && frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 \"$0/video.mp4\") && echo \"frames: $frames\" && test \"$frames\" = 75"
           ${_scratch}/run_smoke ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)
+# ffmpeg missing (issue 12): the run completes without video, says why on stderr and in
+# summary.json, and exits 1 because a requested output is missing.
+foresight_cli_test(cli_run_without_ffmpeg RC 1 ENVIRONMENT "PATH=/nonexistent"
+  CMD run ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --out ${_scratch}/run_without_ffmpeg --quiet
+  EXPECT "error: video disabled: cannot start 'ffmpeg' \\(No such file or directory\\): is ffmpeg installed"
+         "outputs in .*run_without_ffmpeg: log.csv, summary.json, scenario.yaml")
+add_test(NAME cli_run_without_ffmpeg_summary
+  COMMAND sh -c "grep -q '\"written\": false' \"$0/summary.json\" && grep -q '\"error\": \"cannot start .ffmpeg.' \"$0/summary.json\" && test ! -e \"$0/video.mp4\""
+          ${_scratch}/run_without_ffmpeg)
+set_tests_properties(cli_run_without_ffmpeg_summary PROPERTIES LABELS cli DEPENDS cli_run_without_ffmpeg)
 # The default GP predictor: its summary block and log columns, and where the model came from.
 add_test(NAME cli_run_smoke_predictor
   COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback$'"
