@@ -84,14 +84,7 @@ MotionSet Load50HzTrainingSet(const std::filesystem::path& root, const TrainingD
                               const std::vector<std::string>& subjects) {
   LoadOptions load;
   load.downsample_to_25hz = false;
-  MotionSet set = LoadMotions(root, subjects, load);
-  if (!request.actions.empty()) {
-    std::erase_if(set.motions, [&](const Motion& m) {
-      return std::find(request.actions.begin(), request.actions.end(), m.id.action) ==
-             request.actions.end();
-    });
-  }
-  return set;
+  return LoadMotionsOfActions(root, subjects, request.actions, load);
 }
 
 // The learned root forecaster on the same subjects and actions, its windows from the 50 Hz

@@ -55,16 +55,8 @@ nlohmann::json MakeGlobalJson(const MotionPredictor& predictor, const Motion& mo
   if (method.root == GlobalRootMethod::kLearned) {
     const Forecast r =
         method.learned_root->CalcForecast(window.past_X_LH, Eigen::Vector3d::UnitY());
-    for (int k = 0; k < F; ++k) {
-      for (int c = 0; c < kNumRootComponents; ++c) {
-        mean(c, k) = r.mean(k, c);
-        const double var =
-            r.psi.block(k, static_cast<Eigen::Index>(c) * r.num_latents, 1, r.num_latents)
-                .squaredNorm() +
-            r.noise_var(k, c);
-        sd(c, k) = std::sqrt(std::max(var, 0.0));
-      }
-    }
+    mean = r.mean.transpose();
+    sd = r.CalcMarginalVariance().transpose().cwiseMax(0.0).cwiseSqrt();
     root_note =
         "the model's learned root forecaster (RootForecaster), root and body independent "
         "(ApplyRootForecast)";

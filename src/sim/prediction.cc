@@ -192,13 +192,6 @@ std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules) 
   return out;
 }
 
-void ScalePositionSpread(std::span<const double> scale, Occupancy* occupancy) {
-  for (int k = 1; k <= occupancy->num_steps() && k <= static_cast<int>(scale.size()); ++k) {
-    occupancy->sigma_p_HJ[k] *= scale[k - 1];
-    for (auto& cov : occupancy->cov_p_HJ[k]) cov *= scale[k - 1] * scale[k - 1];
-  }
-}
-
 std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index) {
   // splitmix64 of the seed, then of the index mixed in.
   return SplitMix64(SplitMix64(scenario_seed) ^ static_cast<std::uint64_t>(update_index));
@@ -259,7 +252,7 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   } else {
     out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
   }
-  ScalePositionSpread(predictor_.model().calibration.position_scale, &out.occupancy_W);
+  ScaleOccupancySpread(predictor_.model().calibration.position_scale, &out.occupancy_W);
   out.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   out.regions = CalcPredictedRegions(out.occupancy_W, regions_);
   return out;

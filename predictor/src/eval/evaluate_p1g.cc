@@ -289,11 +289,7 @@ Occupancy CalcGlobalOccupancy(const GlobalMethod& method, const Occupancy& body_
                            method.name + ": position_scale has " +
                                std::to_string(method.position_scale.size()) + " steps, not " +
                                std::to_string(F));
-    for (int k = 1; k <= F; ++k) {
-      const double c = method.position_scale[k - 1];
-      out.sigma_p_HJ[k] *= c;
-      for (Matrix3d& cov : out.cov_p_HJ[k]) cov *= c * c;
-    }
+    ScaleOccupancySpread(method.position_scale, &out);
   }
   return out;
 }

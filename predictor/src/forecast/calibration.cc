@@ -101,11 +101,11 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
                            "calibration window of the wrong length");
     const Forecast f = predictor.CalcForecast(v.leftCols(H));
     const Eigen::MatrixXd truth = EncodeFeatures(model.norm.representation, v.rightCols(F));
+    const Eigen::MatrixXd var = f.CalcMarginalVariance();
     for (int g = 0; g < G; ++g) {
-      const Eigen::MatrixXd cov = f.CalcCovariance(g);
       for (int k = 0; k < F; ++k) {
         const double e = truth(model.norm.active[g], k) - f.mean(k, g);
-        out.feature[k].push_back(std::abs(e) / std::sqrt(cov(k, k)));
+        out.feature[k].push_back(std::abs(e) / std::sqrt(var(k, g)));
       }
     }
     if (!positions) continue;

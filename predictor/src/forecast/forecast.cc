@@ -58,6 +58,22 @@ Eigen::MatrixXd Forecast::CalcCovariance(int g) const {
   return cov;
 }
 
+Eigen::MatrixXd Forecast::CalcMarginalVariance() const {
+  Eigen::MatrixXd var(num_steps, num_groups);
+  for (int g = 0; g < num_groups; ++g) {
+    const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_latents, num_latents);
+    var.col(g) = P.rowwise().squaredNorm() + noise_var.col(g);
+  }
+  return var;
+}
+
+void ScaleOccupancySpread(std::span<const double> scale, Occupancy* occupancy) {
+  for (int k = 1; k <= occupancy->num_steps() && k <= static_cast<int>(scale.size()); ++k) {
+    occupancy->sigma_p_HJ[k] *= scale[k - 1];
+    for (auto& cov : occupancy->cov_p_HJ[k]) cov *= scale[k - 1] * scale[k - 1];
+  }
+}
+
 std::string SamplingModeToString(SamplingMode mode) {
   return mode == SamplingMode::kCoherent ? "coherent" : "independent";
 }
@@ -581,18 +597,14 @@ Occupancy MotionPredictor::CalcOccupancyLinearized(
     const Forecast& forecast, const Eigen::Ref<const Eigen::VectorXd>& last_values) const {
   FORESIGHT_THROW_UNLESS(forecast.num_groups == num_groups(), "forecast of another model");
   const FeatureNormalization& norm = model_.norm;
-  const int F = forecast.num_steps, G = forecast.num_groups, L = forecast.num_latents;
+  const int F = forecast.num_steps, G = forecast.num_groups;
   Occupancy occ;
   occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
   occ.sigma_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));
   occ.cov_p_HJ.assign(F + 1, std::vector<Eigen::Matrix3d>(kNumJoints, Eigen::Matrix3d::Zero()));
   occ.mean_p_HJ[0] = CalcJointPositionsFromArchiveFrame(H36mSkeleton(), last_values);
   // Step marginals only: the occupancy is per step, so psi's correlation across steps is unused.
-  Eigen::MatrixXd var(F, G);
-  for (int g = 0; g < G; ++g) {
-    const auto P = forecast.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
-    var.col(g) = P.rowwise().squaredNorm() + forecast.noise_var.col(g);
-  }
+  const Eigen::MatrixXd var = forecast.CalcMarginalVariance();
   LinearizedKinematics lk(norm);
   Eigen::VectorXd features = norm.feature_mean;
   std::array<Eigen::Matrix3d, kNumJoints> M;  // sum over joint i's groups of var w wᵀ

@@ -14,13 +14,6 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-/// Marginal variance of group g at step k of a forecast: (psi psiᵀ)_kk + noise_var.
-double MarginalVariance(const Forecast& f, int k, int g) {
-  return f.psi.block(k, static_cast<Eigen::Index>(g) * f.num_latents, 1, f.num_latents)
-             .squaredNorm() +
-         f.noise_var(k, g);
-}
-
 /// Weighted least squares for E[y] = A c with c >= 0 (active set: the most negative coefficient
 /// is pinned to 0 until none is negative). A is n x 3.
 Vector3d SolveNonNegative(const Eigen::MatrixX3d& A, const Eigen::VectorXd& y,
@@ -174,6 +167,7 @@ Occupancy ApplyRootForecast(const Occupancy& occupancy_H, const Forecast& root,
   const HeadingFrame frame = CalcHeadingFrame(X_OH, up);
   const Matrix3d ff = frame.forward * frame.forward.transpose();
   const Matrix3d ll = frame.lateral * frame.lateral.transpose();
+  const Eigen::MatrixXd root_var = root.CalcMarginalVariance();
   Occupancy out;
   out.dt = occupancy_H.dt;
   out.mean_p_HJ.resize(num_steps);
@@ -192,8 +186,8 @@ Occupancy ApplyRootForecast(const Occupancy& occupancy_H, const Forecast& root,
     if (k >= 1) {
       R_k = Eigen::AngleAxisd(root.mean(k - 1, 2), up).toRotationMatrix() * R_k;
       p_k += root.mean(k - 1, 0) * frame.forward + root.mean(k - 1, 1) * frame.lateral;
-      root_cov = MarginalVariance(root, k - 1, 0) * ff + MarginalVariance(root, k - 1, 1) * ll;
-      yaw_var = MarginalVariance(root, k - 1, 2);
+      root_cov = root_var(k - 1, 0) * ff + root_var(k - 1, 1) * ll;
+      yaw_var = root_var(k - 1, 2);
     }
     out.mean_p_HJ[k].resize(3, num_joints);
     out.sigma_p_HJ[k].resize(3, num_joints);
@@ -321,12 +315,13 @@ RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSe
     const Eigen::Matrix3Xd& path = windows.paths[w];
     const RootInput in = MakeRootInput(model, path);
     const Forecast f = forecaster.CalcGpForecast(in);
+    const Eigen::MatrixXd latent_var = f.CalcMarginalVariance() - f.noise_var;
     A.row(w) << 1.0, in.speed * in.speed, in.yaw_rate * in.yaw_rate;
     for (int g = 0; g < kNumRootComponents; ++g) {
       for (int k = 0; k < F; ++k) {
         const double r = path(g, H + k) - f.mean(k, g);
         r2[g](w, k) = r * r;
-        latent[g](w, k) = MarginalVariance(f, k, g) - f.noise_var(k, g);
+        latent[g](w, k) = latent_var(k, g);
       }
     }
   }

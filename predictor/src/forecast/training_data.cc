@@ -10,9 +10,23 @@ namespace foresight {
 
 namespace {
 
-MotionSet LoadFiltered(const std::filesystem::path& root, const std::vector<std::string>& subjects,
-                       const std::vector<std::string>& actions) {
-  MotionSet set = LoadMotions(root, subjects);
+// The trainer's form of a series: (G x T) row-major floats, window starts as int64.
+GpTrainingData ToGpTrainingData(const TrainingSeries& series, const std::vector<long>& starts) {
+  GpTrainingData data;
+  data.input_size = series.window.num_input_frames;
+  data.output_size = series.window.num_output_frames;
+  data.series = series.values.transpose().cast<float>();
+  data.window_starts.assign(starts.begin(), starts.end());
+  return data;
+}
+
+}  // namespace
+
+MotionSet LoadMotionsOfActions(const std::filesystem::path& root,
+                               const std::vector<std::string>& subjects,
+                               const std::vector<std::string>& actions,
+                               const LoadOptions& options) {
+  MotionSet set = LoadMotions(root, subjects, options);
   if (actions.empty()) return set;
   auto keep = [&](const SequenceId& id) {
     return std::find(actions.begin(), actions.end(), id.action) != actions.end();
@@ -29,18 +43,6 @@ MotionSet LoadFiltered(const std::filesystem::path& root, const std::vector<std:
   }
   return out;
 }
-
-// The trainer's form of a series: (G x T) row-major floats, window starts as int64.
-GpTrainingData ToGpTrainingData(const TrainingSeries& series, const std::vector<long>& starts) {
-  GpTrainingData data;
-  data.input_size = series.window.num_input_frames;
-  data.output_size = series.window.num_output_frames;
-  data.series = series.values.transpose().cast<float>();
-  data.window_starts.assign(starts.begin(), starts.end());
-  return data;
-}
-
-}  // namespace
 
 bool TrainingDataRequest::IsValid(std::string* error) const {
   std::string e;
@@ -75,7 +77,7 @@ PreparedTrainingData PrepareTrainingData(const std::filesystem::path& root,
   PreparedTrainingData out;
   out.training_subjects =
       request.subjects.empty() ? TrainingSubjects(request.protocol) : request.subjects;
-  const MotionSet train_set = LoadFiltered(root, out.training_subjects, request.actions);
+  const MotionSet train_set = LoadMotionsOfActions(root, out.training_subjects, request.actions);
   if (train_set.motions.empty()) {
     throw InputError(
         root, 0,
@@ -116,7 +118,7 @@ PreparedTrainingData PrepareTrainingData(const std::filesystem::path& root,
     out.train = ToGpTrainingData(series, train_starts);
     if (request.val_from == "test") {
       const MotionSet test_set =
-          LoadFiltered(root, TestSubjects(request.protocol), request.actions);
+          LoadMotionsOfActions(root, TestSubjects(request.protocol), request.actions);
       WindowOptions val_window = window;
       val_window.stride = request.val_stride;
       const TrainingSeries val = BuildTrainingSeries(test_set, out.norm, val_window);

@@ -40,6 +40,9 @@ struct Forecast {
 
   /// (F x F) full covariance of group g. @throws std::invalid_argument if g is out of range.
   Eigen::MatrixXd CalcCovariance(int g) const;
+  /// (F x G) the per-step marginal variances, the diagonals of every CalcCovariance(g):
+  /// squared row norms of psi_g plus noise_var.
+  Eigen::MatrixXd CalcMarginalVariance() const;
 };
 
 /// How futures are drawn from a Forecast.
@@ -82,6 +85,10 @@ struct Occupancy {
 /// @throws std::invalid_argument if features.size() != norm.num_features().
 Eigen::MatrixXd CalcJointPositionJacobian(const FeatureNormalization& norm,
                                           const Eigen::Ref<const Eigen::VectorXd>& features);
+
+/// Multiplies sigma (and the covariance by the square) of steps k = 1..min(F, scale.size()) by
+/// scale[k - 1]: a model's position calibration (ModelCalibration::position_scale).
+void ScaleOccupancySpread(std::span<const double> scale, Occupancy* occupancy);
 
 /// Sampled whole-body futures: (N) x (F) x (3 x 32) joint positions p_HJ [m].
 struct PositionTrajectories {

@@ -43,6 +43,13 @@ struct PreparedTrainingData {
 PreparedTrainingData PrepareTrainingData(const std::filesystem::path& root,
                                          const TrainingDataRequest& request);
 
+/// LoadMotions of subjects, only the sequences (present, missing or excluded) of the given actions
+/// (all when empty).
+MotionSet LoadMotionsOfActions(const std::filesystem::path& root,
+                               const std::vector<std::string>& subjects,
+                               const std::vector<std::string>& actions,
+                               const LoadOptions& options = {});
+
 /// "a b c" (or with another separator).
 std::string JoinStrings(const std::vector<std::string>& parts, const std::string& separator = " ");
 

@@ -102,10 +102,6 @@ std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules);
 /// A deterministic sampling seed per (scenario seed, update index) (splitmix64 of both).
 std::uint64_t PredictionSeed(std::uint64_t scenario_seed, int update_index);
 
-/// Multiplies sigma (and the covariance by the square) of steps k = 1..min(F, scale.size()) by
-/// scale[k - 1]: a model's position calibration (ModelCalibration::position_scale).
-void ScalePositionSpread(std::span<const double> scale, Occupancy* occupancy);
-
 /// One prediction, all in W.
 struct PredictionUpdate {
   int keyframe = 0;         ///< the newest observed replay keyframe k
