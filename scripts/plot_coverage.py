@@ -10,10 +10,7 @@ per-coordinate central intervals of 50, 80 and 95 %, against the horizon.
 import json
 import sys
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from foresight_plot import plt, save
 
 
 def main(argv):
@@ -48,9 +45,7 @@ def main(argv):
     axes[0].set_ylabel("coverage (14 joints, per coordinate)")
     axes[0].legend(fontsize=8, loc="upper right")
     fig.suptitle("P1 test windows (S9, S11): coverage per step")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    print(f"wrote {out}")
+    save(fig, out, dpi=110)
 
 
 if __name__ == "__main__":

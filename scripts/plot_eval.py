@@ -15,10 +15,7 @@ import json
 import os
 import sys
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from foresight_plot import label, plt, save
 
 FPS = 25.0
 STYLE = {
@@ -32,23 +29,6 @@ STYLE = {
 
 def times(n):
     return [(k + 1) / FPS for k in range(n)]
-
-
-def label(ax, xlabel, ylabel, title=None, **legend):
-    """Axis labels, a light grid and the legend (legend: keyword arguments of ax.legend)."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(**legend)
-
-
-def save(fig, path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print("wrote", path)
 
 
 def plot_p1(m, out):

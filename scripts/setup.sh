@@ -11,6 +11,7 @@ packages=(
   libmujoco-dev libqhull-dev libosmesa6-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg python3 python3-matplotlib
+  chromium  # headless, for the test that opens report.html as a person would (issue 14)
 )
 missing=()
 for p in "${packages[@]}"; do

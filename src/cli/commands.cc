@@ -10,6 +10,7 @@ void SetupAllCommands(CLI::App& app) {
   SetupValidateCommand(app);
   SetupRunCommand(app);
   SetupEvalCommand(app);
+  SetupReportCommand(app);
 }
 
 }  // namespace foresight::cli

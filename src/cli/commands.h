@@ -11,6 +11,7 @@ void SetupPredictCommand(CLI::App& app);
 void SetupValidateCommand(CLI::App& app);
 void SetupRunCommand(CLI::App& app);
 void SetupEvalCommand(CLI::App& app);
+void SetupReportCommand(CLI::App& app);
 
 /// Calls every Setup*Command above.
 void SetupAllCommands(CLI::App& app);

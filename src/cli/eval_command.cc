@@ -2,7 +2,6 @@
 // and p1g (P1 with the root motion kept, issue 10), written into a folder as metrics.json,
 // report.md and PNG plots (scripts/plot_eval.py).
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -14,6 +13,7 @@
 #include "foresight/predictor/file_util.h"
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/model_file.h"
+#include "plot_script.h"
 #include "window_forecast.h"
 
 namespace foresight::cli {
@@ -41,35 +41,12 @@ std::string Join(const std::vector<std::string>& v) {
   return s.empty() ? "none" : s;
 }
 
-// The plotting script: relative to the cwd, else in the source tree above the build folder
-// holding the executable (build-x/foresight -> scripts/plot_eval.py).
-std::filesystem::path FindPlotScript() {
-  std::vector<std::filesystem::path> candidates = {"scripts/plot_eval.py"};
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "scripts/plot_eval.py");
-  for (const auto& p : candidates) {
-    if (std::filesystem::exists(p, ec)) return std::filesystem::absolute(p, ec);
-  }
-  return {};
-}
-
+// The plots are extras: metrics.json and report.md are the results, so a missing matplotlib or
+// a failing script is reported, never an error.
 void MakePlots(const std::filesystem::path& out) {
-  const std::filesystem::path script = FindPlotScript();
-  if (script.empty()) {
-    std::printf("plots: scripts/plot_eval.py not found; metrics.json and report.md are written\n");
-    return;
-  }
-  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
-    std::printf(
-        "plots: python3 with matplotlib is missing (apt install python3-matplotlib); "
-        "metrics.json and report.md are written\n");
-    return;
-  }
-  std::fflush(stdout);  // keep our lines before the script's
-  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + out.string() + "'";
-  if (std::system(cmd.c_str()) != 0) {
-    std::printf("plots: %s failed; metrics.json and report.md are written\n", cmd.c_str());
+  const PlotScriptResult plots = RunPlotScript("plot_eval.py", out, /*capture_output=*/false);
+  if (!plots.written()) {
+    std::printf("plots: %s; metrics.json and report.md are written\n", plots.reason.c_str());
   }
 }
 

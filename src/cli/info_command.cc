@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/model_file.h"
 #include "foresight/predictor/motion_io.h"
@@ -102,6 +103,8 @@ void RunModelInfo(const std::string& path, bool json) {
   }
   out["calibration"] = {{"feature_scale", model.calibration.feature_scale},
                         {"position_scale", model.calibration.position_scale},
+                        {"activity_edges", model.calibration.activity_edges},
+                        {"activity_position_scale", model.calibration.activity_position_scale},
                         {"fitted_on", model.calibration.fitted_on}};
   if (json) {
     std::printf("%s\n", out.dump(2).c_str());
@@ -144,6 +147,12 @@ void RunModelInfo(const std::string& path, bool json) {
         cal.fitted_on.c_str(), at(cal.feature_scale, 0), at(cal.feature_scale, F / 2 - 1),
         at(cal.feature_scale, F - 1), at(cal.position_scale, 0), at(cal.position_scale, F / 2 - 1),
         at(cal.position_scale, F - 1), F / 2, F);
+    for (std::size_t b = 0; b < cal.activity_position_scale.size(); ++b) {
+      const auto& s = cal.activity_position_scale[b];
+      std::printf("    body activity %s: position sd x %.2f / %.2f / %.2f\n",
+                  ActivityBinLabel(cal, static_cast<int>(b)).c_str(), at(s, 0), at(s, F / 2 - 1),
+                  at(s, F - 1));
+    }
   }
 }
 

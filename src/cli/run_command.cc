@@ -1,22 +1,26 @@
-// `foresight run SCENARIO.yaml --out DIR [--no-video] [--data DIR] [--controller MODE]
+// `foresight run SCENARIO.yaml --out DIR [--no-video] [--no-plots] [--data DIR] [--controller MODE]
 // [--model FILE | --no-predictor]`: validates the scenario, runs it headless with a progress
 // line, and writes video.mp4, log.csv, summary.json and the resolved scenario.yaml into DIR
-// (run.h). --controller replaces controller.mode (none | reactive | constant_velocity | gp |
-// oracle). The scenario's predictor (default: the GP of models/p1_6d.fsgp) is loaded before
-// anything is written; --model replaces its model file, --no-predictor sets
-// predictor.forecaster to none (which only modes none and reactive consult: the predictive
-// modes bring their forecaster, run_forecast.h). Ctrl-C stops the run
-// cleanly: the outputs are still written, with "complete": false, and the exit code is 130. A video
-// failure exits with code 1 after the logs are written. The run owns DIR (run_folder.h): a DIR
-// another running `foresight run` holds is refused (exit 2, naming DIR and its PID), a stale lock
-// of a killed run is taken over with a warning, and a previous run's outputs are removed before
+// (run.h), then from them timeline.png (scripts/plot_timeline.py; not with --no-plots, skipped
+// with one line without python3-matplotlib) and report.html (run_report.h). Neither of the two
+// fails the run: a failure is one line on stdout. --controller replaces controller.mode (none |
+// reactive | constant_velocity | gp | oracle). The scenario's predictor (default: the GP of
+// models/p1_6d.fsgp) is loaded before anything is written; --model replaces its model file,
+// --no-predictor sets predictor.forecaster to none (which only modes none and reactive consult: the
+// predictive modes bring their forecaster, run_forecast.h). Ctrl-C stops the run cleanly: the
+// outputs are still written, with "complete": false, and the exit code is 130. A video failure
+// exits with code 1 after the logs are written. The run owns DIR (run_folder.h): a DIR another
+// running `foresight run` holds is refused (exit 2, naming DIR and its PID), a stale lock of a
+// killed run is taken over with a warning, and a previous run's outputs are removed before
 // simulating; other files in DIR are left alone.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "foresight/predictor/error.h"
@@ -26,6 +30,8 @@
 #include "foresight/sim/run.h"
 #include "foresight/sim/run_forecast.h"
 #include "foresight/sim/scenario.h"
+#include "plot_script.h"
+#include "run_report.h"
 
 namespace foresight::cli {
 
@@ -36,6 +42,7 @@ struct RunCommandOptions {
   std::string out;            ///< output directory
   std::string data;           ///< dataset root flag (empty: $H36M_DIR, else the default)
   bool no_video = false;      ///< skip the video
+  bool no_plots = false;      ///< skip timeline.png
   bool quiet = false;         ///< no progress line
   std::string model;          ///< overrides predictor.model (and selects the gp forecaster)
   bool no_predictor = false;  ///< predictor.forecaster = none
@@ -45,6 +52,37 @@ struct RunCommandOptions {
 std::atomic<bool> g_stop_requested{false};
 
 void OnSigint(int) { g_stop_requested = true; }
+
+/// What the derived outputs came to, told after the run's own lines.
+struct DerivedOutputs {
+  bool timeline = false;
+  bool report = false;
+  std::vector<std::string> notes;  ///< one line each: a skipped or failed output
+
+  void Print() const {
+    for (const std::string& note : notes) std::printf("%s\n", note.c_str());
+  }
+};
+
+/// The timeline first: the report inlines it.
+void WriteDerivedOutputs(const std::filesystem::path& dir, bool plots, DerivedOutputs* derived) {
+  if (plots) {
+    const PlotScriptResult result = RunPlotScript("plot_timeline.py", dir, /*capture_output=*/true);
+    derived->timeline = result.written();
+    if (!result.written()) {
+      derived->notes.push_back(
+          std::string("timeline.png ") +
+          (result.status == PlotScriptResult::Status::kSkipped ? "skipped" : "failed") + ": " +
+          result.reason);
+    }
+  }
+  try {
+    WriteRunReport(dir);
+    derived->report = true;
+  } catch (const std::exception& e) {
+    derived->notes.push_back(std::string("report.html failed: ") + e.what());
+  }
+}
 
 void RunRunCommand(const RunCommandOptions& options) {
   const auto root = ResolveDataRoot(options.data);
@@ -78,6 +116,12 @@ void RunRunCommand(const RunCommandOptions& options) {
   run.no_video = options.no_video;
   run.progress = !options.quiet;
   run.stop_requested = &g_stop_requested;
+  DerivedOutputs derived;
+  run.after_outputs = [&](const sim::RunSummary&) {
+    WriteDerivedOutputs(options.out, !options.no_plots, &derived);
+  };
+  run.derived_outputs = {"report.html"};
+  if (!options.no_plots) run.derived_outputs.push_back("timeline.png");
   g_stop_requested = false;
   auto previous = std::signal(SIGINT, OnSigint);
   sim::RunSummary summary;
@@ -85,6 +129,7 @@ void RunRunCommand(const RunCommandOptions& options) {
     summary = sim::RunScenario(scenario, run);
   } catch (...) {
     std::signal(SIGINT, previous);
+    derived.Print();
     throw;
   }
   std::signal(SIGINT, previous);
@@ -112,8 +157,10 @@ void RunRunCommand(const RunCommandOptions& options) {
     }
     std::printf("\n");
   }
-  std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s\n", options.out.c_str(),
-              summary.video_written ? ", video.mp4" : "");
+  derived.Print();
+  std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s%s%s\n", options.out.c_str(),
+              summary.video_written ? ", video.mp4" : "", derived.timeline ? ", timeline.png" : "",
+              derived.report ? ", report.html" : "");
   if (!summary.complete && g_stop_requested) std::exit(130);
   if (summary.video_requested && !summary.video_written) {
     throw std::runtime_error("video: " + summary.video_error);
@@ -126,13 +173,16 @@ void RunRunCommand(const RunCommandOptions& options) {
 void SetupRunCommand(CLI::App& app) {
   auto options = std::make_shared<RunCommandOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "run", "Run a scenario headless: video.mp4, log.csv, summary.json, scenario.yaml in --out");
+      "run",
+      "Run a scenario headless: video.mp4, log.csv, summary.json, scenario.yaml, timeline.png, "
+      "report.html in --out");
   cmd->add_option("scenario", options->scenario, "Scenario YAML file")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", options->out,
                   "Output directory (created if missing). The run owns it: a previous run's "
-                  "video.mp4, log.csv, summary.json, scenario.yaml (and their temporary files) "
+                  "video.mp4, log.csv, summary.json, scenario.yaml, timeline.png, report.html "
+                  "(and their temporary files) "
                   "are removed before simulating, other files are left alone; a folder held by "
                   "another running 'foresight run' (lock file .foresight.lock) is refused with "
                   "exit code 2, a stale lock of a killed run is taken over with a warning")
@@ -141,6 +191,9 @@ void SetupRunCommand(CLI::App& app) {
                   "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)")
       ->check(CLI::ExistingDirectory);
   cmd->add_flag("--no-video", options->no_video, "Do not render or encode the video");
+  cmd->add_flag("--no-plots", options->no_plots,
+                "Do not write timeline.png (scripts/plot_timeline.py, run with /usr/bin/python3 "
+                "and matplotlib); report.html is written either way");
   cmd->add_flag("--quiet", options->quiet, "No progress line");
   auto* model = cmd->add_option("--model", options->model,
                                 "Predictor model file (overrides predictor.model; default: the "

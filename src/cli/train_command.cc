@@ -46,6 +46,9 @@ struct TrainCommandOptions {
   bool quiet = false;
   bool no_root = false;
   bool no_calibration = false;
+  int activity_bins = 3;
+  std::string calibrate_on;
+  std::string calibration_body;
   std::string body_from;
   int root_epochs = 20;
   TrainOptions train;
@@ -184,10 +187,44 @@ PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, T
   return model;
 }
 
-// Per-step calibration on the held-out tails of the training sequences (calibration.h), with
-// the joints and the sphere multiplier of the simulation's regions.
-void Calibrate(const TrainCommandOptions& o, const MotionSet& set,
-               const TrainingDataRequest& request, PredictorModel* model) {
+// Fits the calibration of `fit` (a model, or its counterpart trained without the windows'
+// subject) on windows and stores it in *model, with the joints and the sphere multiplier of the
+// simulation's regions.
+void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
+                    const CalibrationWindows& windows, bool widen_only,
+                    const std::string& fitted_on, PredictorModel* model) {
+  CalibrationOptions options;
+  options.joints = sim::PartJoints();
+  options.seed = o.train.seed;
+  options.activity_bins = o.activity_bins;
+  options.widen_only = widen_only;
+  const auto start = std::chrono::steady_clock::now();
+  model->calibration = FitModelCalibration(fit, windows, options);
+  model->calibration.fitted_on = fitted_on;
+  if (o.quiet) return;
+  const auto& c = model->calibration;
+  const int F = static_cast<int>(c.feature_scale.size());
+  std::printf(
+      "train: calibrated on %zu windows in %.1f s: feature sd x %.2f / %.2f / %.2f, position sd "
+      "x %.2f / %.2f / %.2f at steps 1 / %d / %d\n",
+      windows.size(),
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+      c.feature_scale[0], c.feature_scale[F / 2 - 1], c.feature_scale[F - 1], c.position_scale[0],
+      c.position_scale[F / 2 - 1], c.position_scale[F - 1], F / 2, F);
+  for (std::size_t b = 0; b < c.activity_position_scale.size(); ++b) {
+    const auto& scale = c.activity_position_scale[b];
+    std::printf("train:   body activity %s: position sd x %.2f / %.2f / %.2f\n",
+                ActivityBinLabel(c, static_cast<int>(b)).c_str(), scale[0], scale[F / 2 - 1],
+                scale[F - 1]);
+  }
+  std::fflush(stdout);
+}
+
+// Per-step calibration on the held-out tails of the training sequences (calibration.h). The
+// tails come from the subjects the body was trained on, so they are easier than a new person:
+// the factors only widen (CalibrationOptions::widen_only).
+void CalibrateOnTails(const TrainCommandOptions& o, const MotionSet& set,
+                      const TrainingDataRequest& request, PredictorModel* model) {
   const CalibrationWindows windows =
       BuildCalibrationWindows(set, model->window.num_input_frames, model->window.num_output_frames,
                               1.0 - request.val_fraction, 5);
@@ -195,27 +232,67 @@ void Calibrate(const TrainCommandOptions& o, const MotionSet& set,
     if (!o.quiet) std::printf("train: no held-out windows to calibrate on; not calibrated\n");
     return;
   }
-  CalibrationOptions options;
-  options.joints = sim::PartJoints();
-  options.seed = o.train.seed;
-  const auto start = std::chrono::steady_clock::now();
-  model->calibration = FitModelCalibration(*model, windows, options);
-  model->calibration.fitted_on =
-      std::to_string(windows.size()) + " windows of the held-out last " +
-      std::to_string(static_cast<int>(100 * request.val_fraction)) +
-      " % of the training sequences, every 5th frame; the 17 joints of the body parts";
-  if (!o.quiet) {
-    const auto& c = model->calibration;
-    const int F = static_cast<int>(c.feature_scale.size());
-    std::printf(
-        "train: calibrated on %zu held-out windows in %.1f s: feature sd x %.2f / %.2f / "
-        "%.2f, position sd x %.2f / %.2f / %.2f at steps 1 / %d / %d\n",
-        windows.size(),
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-        c.feature_scale[0], c.feature_scale[F / 2 - 1], c.feature_scale[F - 1], c.position_scale[0],
-        c.position_scale[F / 2 - 1], c.position_scale[F - 1], F / 2, F);
-    std::fflush(stdout);
+  FitCalibration(o, *model, windows, true,
+                 std::to_string(windows.size()) + " windows of the held-out last " +
+                     std::to_string(static_cast<int>(100 * request.val_fraction)) +
+                     " % of the training sequences, every 5th frame; the 17 joints of the body "
+                     "parts",
+                 model);
+}
+
+// Split-conformal calibration across people: the factors of a body (and root) trained without
+// one training subject, measured on that subject's sequences, stand in for the model's on a
+// person it has not seen. Both sides of 1 are kept: the windows are as new to that body as the
+// test subjects are to the model.
+void CalibrateOnHeldOutSubject(const TrainCommandOptions& o, const GpConfig& config,
+                               const TrainOptions& train, const std::filesystem::path& root,
+                               const TrainingDataRequest& request, const WindowOptions& window,
+                               PredictorModel* model) {
+  const std::vector<std::string>& subjects = model->provenance.training_subjects;
+  if (std::find(subjects.begin(), subjects.end(), o.calibrate_on) == subjects.end()) {
+    throw InputError("--calibrate-on " + o.calibrate_on + " is not one of the training subjects (" +
+                     JoinStrings(subjects) + ")");
   }
+  std::vector<std::string> others;
+  for (const std::string& s : subjects) {
+    if (s != o.calibrate_on) others.push_back(s);
+  }
+  PredictorModel held;
+  if (!o.calibration_body.empty()) {
+    held = LoadPredictorModel(o.calibration_body);
+    if (held.provenance.training_subjects != others) {
+      throw InputError(o.calibration_body, 0,
+                       "was trained on " + JoinStrings(held.provenance.training_subjects) +
+                           "; --calibrate-on " + o.calibrate_on + " needs a body trained on " +
+                           JoinStrings(others));
+    }
+    if (!o.quiet) std::printf("train: calibration body from %s\n", o.calibration_body.c_str());
+  } else {
+    if (!o.quiet) {
+      std::printf("train: calibration body: the same model without %s (%s)\n",
+                  o.calibrate_on.c_str(), JoinStrings(others).c_str());
+      std::fflush(stdout);
+    }
+    TrainingDataRequest without = request;
+    without.subjects = others;
+    held = TrainBody(o, config, train, root, without, window);
+  }
+  if (model->root.has_value() && !held.root.has_value()) {
+    TrainRoot(o, Load50HzTrainingSet(root, request, others), request, window, &held);
+  }
+  if (!model->root.has_value()) held.root.reset();
+  const CalibrationWindows windows =
+      BuildCalibrationWindows(Load50HzTrainingSet(root, request, {o.calibrate_on}),
+                              window.num_input_frames, window.num_output_frames, 0.0, 5);
+  if (windows.size() == 0) {
+    throw InputError("--calibrate-on " + o.calibrate_on + ": no windows in its sequences");
+  }
+  FitCalibration(o, held, windows, false,
+                 std::to_string(windows.size()) + " windows of " + o.calibrate_on +
+                     " (every 5th frame), forecast by a body and root trained without " +
+                     o.calibrate_on + " (" + JoinStrings(others) +
+                     "); the 17 joints of the body parts",
+                 model);
 }
 
 void RunTrainCommand(const TrainCommandOptions& o) {
@@ -272,7 +349,10 @@ void RunTrainCommand(const TrainCommandOptions& o) {
   if (!o.no_root || !o.no_calibration) {
     const MotionSet set = Load50HzTrainingSet(root, request, model.provenance.training_subjects);
     if (!o.no_root) TrainRoot(o, set, request, window, &model);
-    if (!o.no_calibration) Calibrate(o, set, request, &model);
+    if (!o.no_calibration && o.calibrate_on.empty()) CalibrateOnTails(o, set, request, &model);
+  }
+  if (!o.no_calibration && !o.calibrate_on.empty()) {
+    CalibrateOnHeldOutSubject(o, config, train, root, request, window, &model);
   }
   SavePredictorModel(model, o.out);
   const double seconds =
@@ -344,6 +424,19 @@ void SetupTrainCommand(CLI::App& app) {
                   "root forecaster and the calibration only)");
   cmd->add_flag("--no-calibration", o->no_calibration,
                 "Do not fit the per-step calibration factors on the held-out windows");
+  cmd->add_option("--calibrate-on", o->calibrate_on,
+                  "Fit the calibration on this training subject's sequences, forecast by a body "
+                  "and root trained without it (trained here unless --calibration-body is "
+                  "given); default: the held-out tails of every training sequence, widen only")
+      ->option_text("SUBJECT");
+  cmd->add_option("--calibration-body", o->calibration_body,
+                  "With --calibrate-on: take the body trained without that subject from this "
+                  "model file");
+  cmd->add_option("--activity-bins", o->activity_bins,
+                  "Fit the position calibration per bin of observed body activity (RMS joint "
+                  "speed over the input window), split at its quantiles; 1 = one factor per step")
+      ->check(CLI::Range(1, 10))
+      ->capture_default_str();
   cmd->add_option("--root-epochs", o->root_epochs, "Maximum epochs of the root forecaster")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

@@ -76,7 +76,8 @@ nlohmann::json MakeGlobalJson(const MotionPredictor& predictor, const Motion& mo
                 std::to_string(o.acceleration_sd) +
                 " m/s^2, no yaw uncertainty): the model has no root forecaster";
   }
-  if (!method.position_scale.empty()) root_note += "; the model's position calibration applied";
+  if (method.position_calibration.has_value())
+    root_note += "; the model's position calibration applied";
   // The observed root path relative to the last observed pose.
   const Eigen::Matrix3Xd past_path =
       CalcRelativeRootPath(window.past_X_LH, H - 1, Eigen::Vector3d::UnitY());
@@ -92,7 +93,7 @@ nlohmann::json MakeGlobalJson(const MotionPredictor& predictor, const Motion& mo
       "for the world frame";
   g["root_method"] = GlobalRootMethodToString(method.root);
   g["root_note"] = root_note;
-  g["calibrated"] = !method.position_scale.empty();
+  g["calibrated"] = method.position_calibration.has_value();
   g["notes"] = notes;
   g["root"] = {
       {"components", {"forward", "lateral", "yaw"}},

@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/random.h"
 
@@ -252,7 +253,8 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   } else {
     out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
   }
-  ScaleOccupancySpread(predictor_.model().calibration.position_scale, &out.occupancy_W);
+  ScaleOccupancySpread(predictor_.model().calibration.PositionScale(CalcBodyActivity(past)),
+                       &out.occupancy_W);
   out.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   out.regions = CalcPredictedRegions(out.occupancy_W, regions_);
   return out;

@@ -1,6 +1,7 @@
 // RunScenario (run.h): the set-up, the loop of run_loop.h, and the outputs.
 #include "foresight/sim/run.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +51,20 @@ void WriteOutputs(const std::filesystem::path& out_dir, const std::string& log_c
                   const RunSummary& summary) {
   WriteFileAtomically(out_dir / "log.csv", log_csv);
   WriteFileAtomically(out_dir / "summary.json", summary.ToJson().dump(2) + "\n");
+}
+
+// The derived outputs are extras: failing them must neither fail the run nor hide the error
+// that ended it.
+void WriteDerivedOutputs(const RunOptions& options, const RunSummary& summary) noexcept {
+  if (!options.after_outputs) return;
+  try {
+    options.after_outputs(summary);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", options.out_dir.string().c_str(), e.what());
+  } catch (...) {
+    std::fprintf(stderr, "%s: writing the derived outputs failed\n",
+                 options.out_dir.string().c_str());
+  }
 }
 
 /// The run whose outputs a MuJoCo error (which exits the process) still writes, and the lock
@@ -152,6 +167,10 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   std::string not_replaced;
   for (const std::string& name : RemovePreviousRunOutputs(options.out_dir)) {
     if (name == "log.csv" || name == "summary.json" || name == "scenario.yaml") continue;
+    if (std::find(options.derived_outputs.begin(), options.derived_outputs.end(), name) !=
+        options.derived_outputs.end()) {
+      continue;
+    }
     if (name == "video.mp4" && writes_video) continue;
     not_replaced += (not_replaced.empty() ? "" : ", ") + name;
   }
@@ -200,6 +219,7 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
     summary.complete = false;
     summary.error = e.what();
     WriteOutputs(options.out_dir, state.log_csv, summary);
+    WriteDerivedOutputs(options, summary);
     throw;
   }
   if (options.progress) std::fprintf(stderr, "\n");
@@ -219,6 +239,7 @@ RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
   summary.run_wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
   summary.rtf = summary.t_end / std::max(summary.run_wall_time, 1e-9);
   WriteOutputs(options.out_dir, state.log_csv, summary);
+  WriteDerivedOutputs(options, summary);
   return summary;
 }
 

@@ -46,7 +46,7 @@ constexpr double kMaxDrawnRegionRadius = 0.6;
 
 constexpr const char* kLogHeader =
     "t,d,closest_robot_link,closest_human_part,S_p,v_dir,alpha_now,alpha,state,contact,"
-    "cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback\n";
+    "cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback,moving\n";
 
 std::string Fixed(double v, int digits) {
   if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
@@ -566,7 +566,8 @@ void Record(RunState* state) {
     std::snprintf(row, sizeof(row), "%.4f", out.t_c);
     log += row;
   }
-  log += out.fallback ? ",1\n" : ",0\n";
+  log += out.fallback ? ",1" : ",0";
+  log += step.robot_moving ? ",1\n" : ",0\n";
 }
 
 void RecordVideoFrame(RunState* state) {

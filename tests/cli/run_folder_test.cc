@@ -55,8 +55,9 @@ std::string RunArgs(const fs::path& scenario, const fs::path& out, const std::st
 }
 
 TEST(RunFolderTest, KnownOutputNames) {
-  for (const char* name : {"video.mp4", "log.csv", "summary.json", "scenario.yaml",
-                           "log.csv.tmp.123", "summary.json.tmp.7", "video.mp4.tmp.42.mp4"}) {
+  for (const char* name :
+       {"video.mp4", "log.csv", "summary.json", "scenario.yaml", "timeline.png", "report.html",
+        "log.csv.tmp.123", "summary.json.tmp.7", "video.mp4.tmp.42.mp4", "timeline.png.tmp.9"}) {
     EXPECT_TRUE(IsRunOutputName(name)) << name;
   }
   for (const char* name :

@@ -66,7 +66,7 @@ predictor:
 )";
 
 // log.csv's columns (run.h).
-constexpr size_t kLogColumns = 17;
+constexpr size_t kLogColumns = 18;
 
 // Splits a CSV line into its fields (empty fields kept).
 std::vector<std::string> Fields(const std::string& line) {
@@ -229,6 +229,8 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
   EXPECT_EQ(header[12], "pred_d_min");
   EXPECT_EQ(header[13], "alpha_guard");
   EXPECT_EQ(header[16], "fallback");
+  EXPECT_EQ(header[17], "moving");
+  double t_moving = 0.0, t_stopped = 0.0;  // [s] d < S_p while moving / stopped, from the log
   int n = 0;
   while (std::getline(rows, line)) {
     SCOPED_TRACE(line);
@@ -244,10 +246,15 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
     // slowly moving person (directions) reaches within a few centimetres in 0.08 s: the
     // predicted separation cannot exceed the current one by more than that.
     EXPECT_LT(pred_d_min, d + 0.05);
+    // moving is the metrics' robot-moving flag: the timeline's split of the violation time.
+    ASSERT_TRUE(f[17] == "0" || f[17] == "1");
+    if (d < std::stod(f[4])) (f[17] == "1" ? t_moving : t_stopped) += 0.01;
     ++n;
   }
   EXPECT_EQ(n, 60);
   const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  EXPECT_NEAR(t_moving, json["t_violation_moving"].get<double>(), 1e-9);
+  EXPECT_NEAR(t_stopped, json["t_intrusion_stopped"].get<double>(), 1e-9);
   const nlohmann::json& p = json["prediction"];
   EXPECT_EQ(p["forecaster"], "gp");
   EXPECT_TRUE(std::filesystem::equivalent(p["model"].get<std::string>(), DefaultModelPath()));

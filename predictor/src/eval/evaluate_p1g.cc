@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "eval/eval_internal.h"
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/evaluation.h"
 #include "foresight/predictor/kinematics.h"
@@ -220,9 +221,14 @@ GlobalMethodList MakeP1gMethods(const PredictorModel& model, std::vector<std::st
         "learned_root left out: the model has no root forecaster (foresight train trains one "
         "beside the body)");
   }
-  const auto& scale = model.calibration.position_scale;
-  const bool widens = std::any_of(scale.begin(), scale.end(), [](double c) { return c != 1.0; });
-  if (!scale.empty() && !widens && notes != nullptr) {
+  const ModelCalibration& cal = model.calibration;
+  auto scales = [](const std::vector<double>& v) {
+    return std::any_of(v.begin(), v.end(), [](double c) { return c != 1.0; });
+  };
+  const bool widens =
+      scales(cal.position_scale) ||
+      std::any_of(cal.activity_position_scale.begin(), cal.activity_position_scale.end(), scales);
+  if (!cal.position_scale.empty() && !widens && notes != nullptr) {
     notes->push_back(methods.back().name +
                      " is the model as the simulation uses it: its position calibration factors "
                      "are all 1");
@@ -230,8 +236,11 @@ GlobalMethodList MakeP1gMethods(const PredictorModel& model, std::vector<std::st
   if (widens) {
     GlobalMethod calibrated = methods.back();
     calibrated.name += "_calibrated";
-    calibrated.description += ", with the model's per-step position calibration";
-    calibrated.position_scale = model.calibration.position_scale;
+    calibrated.description +=
+        cal.activity_position_scale.empty()
+            ? ", with the model's per-step position calibration"
+            : ", with the model's per-step position calibration for the window's body activity";
+    calibrated.position_calibration = cal;
     methods.push_back(calibrated);
     if (notes != nullptr) {
       notes->push_back(calibrated.name + ": " + methods[methods.size() - 2].name +
@@ -284,12 +293,13 @@ Occupancy CalcGlobalOccupancy(const GlobalMethod& method, const Occupancy& body_
       break;
     }
   }
-  if (!method.position_scale.empty()) {
-    FORESIGHT_THROW_UNLESS(static_cast<int>(method.position_scale.size()) == F,
-                           method.name + ": position_scale has " +
-                               std::to_string(method.position_scale.size()) + " steps, not " +
-                               std::to_string(F));
-    ScaleOccupancySpread(method.position_scale, &out);
+  if (method.position_calibration.has_value()) {
+    const std::span<const double> scale =
+        method.position_calibration->PositionScale(CalcBodyActivity(window.past_values));
+    FORESIGHT_THROW_UNLESS(static_cast<int>(scale.size()) == F,
+                           method.name + ": the position calibration has " +
+                               std::to_string(scale.size()) + " steps, not " + std::to_string(F));
+    ScaleOccupancySpread(scale, &out);
   }
   return out;
 }

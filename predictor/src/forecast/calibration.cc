@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <span>
 
@@ -41,6 +42,40 @@ double NormalQuantile(double c) {
 
 }  // namespace
 
+double CalcBodyActivity(const Eigen::Ref<const Eigen::MatrixXd>& values) {
+  FORESIGHT_THROW_UNLESS(values.rows() == 99 && values.cols() >= 2,
+                         "CalcBodyActivity needs 99 x n archive frames with n >= 2, got " +
+                             std::to_string(values.rows()) + " x " + std::to_string(values.cols()));
+  constexpr double kFrameDt = 0.04;
+  const Skeleton& skeleton = H36mSkeleton();
+  const std::span<const int> joints = KeptJoints();
+  Eigen::Matrix3Xd previous = CalcJointPositionsFromArchiveFrame(skeleton, values.col(0));
+  double sum = 0.0;
+  for (Eigen::Index i = 1; i < values.cols(); ++i) {
+    const Eigen::Matrix3Xd p = CalcJointPositionsFromArchiveFrame(skeleton, values.col(i));
+    for (int j : joints) sum += (p.col(j) - previous.col(j)).squaredNorm();
+    previous = p;
+  }
+  const double n = static_cast<double>(joints.size()) * static_cast<double>(values.cols() - 1);
+  return std::sqrt(sum / n) / kFrameDt;
+}
+
+std::string ActivityBinLabel(const ModelCalibration& calibration, int b) {
+  const auto& e = calibration.activity_edges;
+  FORESIGHT_THROW_UNLESS(b >= 0 && b <= static_cast<int>(e.size()),
+                         "no activity bin " + std::to_string(b));
+  char text[64];
+  if (e.empty()) return "any";
+  if (b == 0) {
+    std::snprintf(text, sizeof(text), "< %.2f m/s", e[0]);
+  } else if (b == static_cast<int>(e.size())) {
+    std::snprintf(text, sizeof(text), ">= %.2f m/s", e.back());
+  } else {
+    std::snprintf(text, sizeof(text), "%.2f - %.2f m/s", e[b - 1], e[b]);
+  }
+  return text;
+}
+
 CalibrationWindows BuildCalibrationWindows(const MotionSet& motions_50hz, int H, int F,
                                            double start_from_fraction, int stride) {
   FORESIGHT_THROW_UNLESS(H >= 1 && F >= 1 && stride >= 1, "bad calibration window sizes");
@@ -71,6 +106,8 @@ namespace {
 /// own calibration applied (feature_scale in the forecast, position_scale on the occupancy).
 struct CalibrationRatios {
   std::vector<std::vector<double>> feature, position;
+  std::vector<double> activity;  ///< per window (CalcBodyActivity of its observed frames)
+  int num_joints = 0;            ///< position[k] holds num_joints values per window, in order
 };
 
 CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindows& windows,
@@ -90,10 +127,10 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
   cv.up = up;
   cv.acceleration_sd = options.root_acceleration_sd;
   const Skeleton& skeleton = H36mSkeleton();
-  const std::vector<double>& position_scale = model.calibration.position_scale;
   CalibrationRatios out;
   out.feature.resize(F);
   out.position.resize(F);
+  out.num_joints = static_cast<int>(joints.size());
   for (std::size_t w = 0; w < windows.size(); ++w) {
     const Eigen::MatrixXd& v = windows.values[w];
     const std::vector<Eigen::Isometry3d>& X = windows.X_AH[w];
@@ -109,6 +146,9 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
       }
     }
     if (!positions) continue;
+    out.activity.push_back(CalcBodyActivity(v.leftCols(H)));
+    const std::span<const double> position_scale =
+        model.calibration.PositionScale(out.activity.back());
     SamplingOptions sampling;
     sampling.num_samples = options.num_samples;
     sampling.seed = options.seed + w;
@@ -149,6 +189,32 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
     out.feature_scale.push_back(Quantile(&r.feature[k], options.coverage) / q);
   m.calibration.feature_scale = out.feature_scale;
   r = CalcRatios(m, windows, options, true);
+  FORESIGHT_THROW_UNLESS(options.activity_bins >= 1, "activity_bins must be >= 1");
+  if (options.activity_bins > 1) {
+    std::vector<double> a = r.activity;
+    for (int b = 1; b < options.activity_bins; ++b) {
+      const double edge = Quantile(&a, static_cast<double>(b) / options.activity_bins);
+      // Ties (a still clip repeated) would make an empty bin: keep the edges increasing.
+      if (out.activity_edges.empty() || edge > out.activity_edges.back())
+        out.activity_edges.push_back(edge);
+    }
+    m.calibration.activity_edges = out.activity_edges;
+    m.calibration.activity_position_scale.assign(out.activity_edges.size() + 1, {});
+    out.activity_position_scale.resize(out.activity_edges.size() + 1);
+    const int J = r.num_joints;
+    for (int k = 0; k < F; ++k) {
+      std::vector<std::vector<double>> by_bin(out.activity_edges.size() + 1);
+      for (std::size_t w = 0; w < r.activity.size(); ++w) {
+        auto& bin = by_bin[m.calibration.ActivityBin(r.activity[w])];
+        bin.insert(bin.end(), r.position[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
+                   r.position[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
+      }
+      for (std::size_t b = 0; b < by_bin.size(); ++b) {
+        out.activity_position_scale[b].push_back(Quantile(&by_bin[b], options.coverage) /
+                                                 options.kappa);
+      }
+    }
+  }
   for (int k = 0; k < F; ++k) {
     const double scale = Quantile(&r.position[k], options.coverage) / options.kappa;
     out.position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
@@ -171,6 +237,23 @@ CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
     };
     out.feature.push_back(share(r.feature[k], q));
     out.position.push_back(share(r.position[k], options.kappa));
+  }
+  const std::size_t B = model.calibration.activity_position_scale.size();
+  if (B == 0) return out;
+  out.position_by_activity.assign(B, {});
+  const int J = r.num_joints;
+  for (std::size_t k = 0; k < r.position.size(); ++k) {
+    std::vector<double> inside(B, 0.0), count(B, 0.0);
+    for (std::size_t w = 0; w < r.activity.size(); ++w) {
+      const int b = model.calibration.ActivityBin(r.activity[w]);
+      if (b < 0) continue;
+      for (int j = 0; j < J; ++j) {
+        inside[b] += r.position[k][w * J + j] <= options.kappa ? 1.0 : 0.0;
+        count[b] += 1.0;
+      }
+    }
+    for (std::size_t b = 0; b < B; ++b)
+      out.position_by_activity[b].push_back(count[b] > 0 ? inside[b] / count[b] : 0.0);
   }
   return out;
 }

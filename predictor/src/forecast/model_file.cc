@@ -3,6 +3,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -151,9 +152,14 @@ RootModel RootFromJson(const json& j, const std::filesystem::path& path) {
 }
 
 json CalibrationToJson(const ModelCalibration& c) {
-  return {{"feature_scale", c.feature_scale},
-          {"position_scale", c.position_scale},
-          {"fitted_on", c.fitted_on}};
+  json j = {{"feature_scale", c.feature_scale},
+            {"position_scale", c.position_scale},
+            {"fitted_on", c.fitted_on}};
+  if (!c.activity_position_scale.empty()) {
+    j["activity_edges"] = c.activity_edges;
+    j["activity_position_scale"] = c.activity_position_scale;
+  }
+  return j;
 }
 
 ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path& path) {
@@ -162,6 +168,12 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
   c.feature_scale = Get<std::vector<double>>(j, "feature_scale", path, w);
   c.position_scale = Get<std::vector<double>>(j, "position_scale", path, w);
   c.fitted_on = Get<std::string>(j, "fitted_on", path, w);
+  // Optional: files written before the activity bins have none.
+  if (j.contains("activity_position_scale")) {
+    c.activity_edges = Get<std::vector<double>>(j, "activity_edges", path, w);
+    c.activity_position_scale =
+        Get<std::vector<std::vector<double>>>(j, "activity_position_scale", path, w);
+  }
   return c;
 }
 
@@ -248,6 +260,18 @@ std::uint32_t Crc32(std::string_view bytes) {
 
 }  // namespace
 
+int ModelCalibration::ActivityBin(double activity) const {
+  if (activity_position_scale.empty() || !std::isfinite(activity)) return -1;
+  return static_cast<int>(std::upper_bound(activity_edges.begin(), activity_edges.end(), activity) -
+                          activity_edges.begin());
+}
+
+std::span<const double> ModelCalibration::PositionScale(double activity) const {
+  const int bin = ActivityBin(activity);
+  return bin < 0 ? std::span<const double>(position_scale)
+                 : std::span<const double>(activity_position_scale[bin]);
+}
+
 bool PredictorModel::IsValid(std::string* error) const {
   std::string e;
   const GpConfig& c = params.config();
@@ -282,6 +306,26 @@ bool PredictorModel::IsValid(std::string* error) const {
   };
   scale_ok(calibration.feature_scale, "feature_scale");
   scale_ok(calibration.position_scale, "position_scale");
+  const auto& edges = calibration.activity_edges;
+  const auto& bins = calibration.activity_position_scale;
+  if (e.empty() && !bins.empty() && edges.size() + 1 != bins.size()) {
+    e = "PredictorModel: calibration has " + std::to_string(bins.size()) + " activity bins but " +
+        std::to_string(edges.size()) + " activity_edges; must be one fewer edge than bins";
+  }
+  if (e.empty() && bins.empty() && !edges.empty()) {
+    e = "PredictorModel: calibration.activity_edges without activity_position_scale";
+  }
+  for (std::size_t i = 0; e.empty() && i < edges.size(); ++i) {
+    if (!std::isfinite(edges[i]) || (i > 0 && !(edges[i] > edges[i - 1]))) {
+      e = "PredictorModel: calibration.activity_edges must be finite and increasing (edge " +
+          std::to_string(i) + " = " + std::to_string(edges[i]) + ")";
+    }
+  }
+  for (std::size_t b = 0; e.empty() && b < bins.size(); ++b) {
+    const std::string name = "activity_position_scale[" + std::to_string(b) + "]";
+    if (bins[b].empty()) e = "PredictorModel: calibration." + name + " is empty";
+    scale_ok(bins[b], name.c_str());
+  }
   if (error != nullptr) *error = e;
   return e.empty();
 }

@@ -343,6 +343,8 @@ TEST_F(P1gSliceTest, MethodsFollowTheModel) {
   // Position calibration adds the default method again with its sigmas scaled.
   PredictorModel calibrated = *model_;
   calibrated.calibration.position_scale.assign(kF, 2.0);
+  calibrated.calibration.activity_edges.clear();
+  calibrated.calibration.activity_position_scale.clear();
   notes.clear();
   const P1gResult r = Run(calibrated, 2, 3, &notes);
   ASSERT_EQ(r.methods.size(), 4u);

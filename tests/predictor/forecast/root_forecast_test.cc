@@ -20,9 +20,11 @@
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/predictor/kinematics.h"
 #include "foresight/predictor/model_file.h"
 #include "foresight/predictor/root_trajectory.h"
 #include "foresight/predictor/rotation.h"
+#include "foresight/predictor/skeleton.h"
 
 namespace foresight {
 namespace {
@@ -330,9 +332,37 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   WriteFileAtomically(dir / "v2_bad.fsgp", v2_bad);
   EXPECT_THAT([&] { LoadPredictorModel(dir / "v2_bad.fsgp"); },
               ThrowsMessage<InputError>(HasSubstr("missing field 'calibration'")));
+  // Activity bins: round trip, the bin of an activity, and what IsValid names.
+  model.calibration.activity_edges = {0.1, 0.3};
+  model.calibration.activity_position_scale = {
+      std::vector<double>(50, 0.5), std::vector<double>(50, 0.75), std::vector<double>(50, 1.5)};
+  SavePredictorModel(model, dir / "bins.fsgp");
+  const PredictorModel binned = LoadPredictorModel(dir / "bins.fsgp");
+  EXPECT_EQ(binned.calibration.activity_edges, model.calibration.activity_edges);
+  EXPECT_EQ(binned.calibration.activity_position_scale, model.calibration.activity_position_scale);
+  EXPECT_EQ(binned.calibration.ActivityBin(0.05), 0);
+  EXPECT_EQ(binned.calibration.ActivityBin(0.1), 1);  // edges belong to the bin above
+  EXPECT_EQ(binned.calibration.ActivityBin(0.29), 1);
+  EXPECT_EQ(binned.calibration.ActivityBin(7.0), 2);
+  EXPECT_EQ(binned.calibration.ActivityBin(std::nan("")), -1);
+  EXPECT_EQ(binned.calibration.PositionScale(0.2)[7], 0.75);
+  EXPECT_EQ(binned.calibration.PositionScale(std::nan(""))[7], 1.25);  // the pooled factors
+  EXPECT_EQ(back.calibration.ActivityBin(0.2), -1);                    // no bins
+  EXPECT_EQ(back.calibration.PositionScale(0.2)[7], 1.25);
+  PredictorModel bad = model;
+  bad.calibration.activity_edges = {0.3, 0.1};
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("activity_edges must be finite and increasing"));
+  bad.calibration.activity_edges = {0.1};
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("3 activity bins but 1 activity_edges"));
+  bad = model;
+  bad.calibration.activity_position_scale[2].resize(49);
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("activity_position_scale[2] has 49 values"));
   // Bad factors are named.
   model.calibration.position_scale[3] = -1.0;
-  std::string error;
   EXPECT_FALSE(model.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("calibration.position_scale holds -1"));
 }
@@ -355,6 +385,7 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   CalibrationOptions options;
   options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
   options.widen_only = false;
+  options.activity_bins = 1;
   const CalibrationCoverage before = CalcCalibrationCoverage(model, windows, options);
   model.calibration = FitModelCalibration(model, windows, options);
   ASSERT_EQ(model.calibration.feature_scale.size(), 50u);
@@ -375,6 +406,73 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   for (int k = 0; k < 50; ++k) {
     EXPECT_EQ(widen.position_scale[k], std::max(1.0, model.calibration.position_scale[k])) << k;
     EXPECT_EQ(widen.feature_scale[k], model.calibration.feature_scale[k]) << k;
+  }
+}
+
+TEST(CalibrationTest, BodyActivityIsTheRmsJointSpeedInTheRootFrame) {
+  const Skeleton& skeleton = H36mSkeleton();
+  Eigen::MatrixXd still = Eigen::MatrixXd::Zero(99, 12);
+  EXPECT_EQ(CalcBodyActivity(still), 0.0);
+  // The root's own motion (translation, heading) is not body activity.
+  Eigen::MatrixXd root_only = still;
+  for (int i = 0; i < 12; ++i) {
+    root_only(0, i) = 40.0 * i;  // mm
+    root_only(4, i) = 0.1 * i;   // heading, rad
+  }
+  EXPECT_NEAR(CalcBodyActivity(root_only), 0.0, 1e-12);
+  // One shoulder swinging at a constant rate: every kept joint below it moves, by the FK.
+  Eigen::MatrixXd swing = still;
+  const int shoulder = 25;
+  for (int i = 0; i < 12; ++i) swing(3 + 3 * shoulder + 2, i) = 0.05 * i;
+  double sum = 0.0;
+  for (int i = 1; i < 12; ++i) {
+    const Eigen::Matrix3Xd a = CalcJointPositionsFromArchiveFrame(skeleton, swing.col(i - 1));
+    const Eigen::Matrix3Xd b = CalcJointPositionsFromArchiveFrame(skeleton, swing.col(i));
+    for (int j : KeptJoints()) sum += (b.col(j) - a.col(j)).squaredNorm();
+  }
+  const double expected = std::sqrt(sum / (16.0 * 11.0)) / 0.04;
+  EXPECT_GT(expected, 0.01);
+  EXPECT_NEAR(CalcBodyActivity(swing), expected, 1e-12 * expected);
+  // A walker's window is more active than a person phoning.
+  const Motion walk =
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S9", "walking", 1}));
+  const Motion phone =
+      DownsampleTo25Hz(ReadMotion(testing::DataRoot(), SequenceId{"S9", "phoning", 1}));
+  EXPECT_GT(CalcBodyActivity(walk.values.middleCols(100, 12)),
+            2.0 * CalcBodyActivity(phone.values.middleCols(100, 12)));
+  EXPECT_THROW(CalcBodyActivity(still.leftCols(1)), std::invalid_argument);
+}
+
+TEST(CalibrationTest, ActivityBinsCoverTheirShareOfTheirOwnWindows) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  const std::vector<std::string> subjects = {"S1"};
+  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
+  std::erase_if(set.motions, [](const Motion& m) {
+    return m.id.action != "walking" && m.id.action != "phoning";
+  });
+  const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
+  PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
+                                            "models" / "p1_6d_paper.fsgp");
+  model.calibration = {};
+  CalibrationOptions options;
+  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  options.activity_bins = 2;
+  model.calibration = FitModelCalibration(model, windows, options);
+  const ModelCalibration& c = model.calibration;
+  ASSERT_EQ(c.activity_edges.size(), 1u);
+  ASSERT_EQ(c.activity_position_scale.size(), 2u);
+  // The edge is the median window activity.
+  int below = 0;
+  for (std::size_t w = 0; w < windows.size(); ++w)
+    below += CalcBodyActivity(windows.values[w].leftCols(12)) < c.activity_edges[0] ? 1 : 0;
+  EXPECT_NEAR(below, windows.size() / 2.0, 1.0);
+  const CalibrationCoverage after = CalcCalibrationCoverage(model, windows, options);
+  ASSERT_EQ(after.position_by_activity.size(), 2u);
+  for (int k : {0, 9, 24, 49}) {
+    for (int b = 0; b < 2; ++b) EXPECT_NEAR(after.position_by_activity[b][k], 0.95, 0.015) << k;
+    // A still person's spheres shrink further than a walker's.
+    EXPECT_LT(c.activity_position_scale[0][k], c.activity_position_scale[1][k]) << k;
   }
 }
 

@@ -9,6 +9,9 @@
 //    joints of |p_true - mean| / sigma_max at step k, divided by kappa = 2.80, so that 95 % of
 //    true joints fall inside the 2.80 sigma_max spheres the simulation's regions are built from.
 //
+//  - activity_position_scale[b][k]: the same as position_scale for the windows of activity bin
+//    b only (Mondrian split-conformal by the observed body activity).
+//
 //   const CalibrationWindows w = BuildCalibrationWindows(motions_50hz, H, F, 0.9, 5);
 //   model.calibration = FitModelCalibration(model, w, CalibrationOptions{});
 #pragma once
@@ -16,6 +19,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "foresight/predictor/dataset.h"
@@ -51,7 +55,22 @@ struct CalibrationOptions {
   /// them below 1 lower the 2 s sphere coverage from 0.935 to 0.912), so the regions the robot
   /// acts on are only ever widened by them.
   bool widen_only = true;
+  /// Windows binned by observed body activity (CalcBodyActivity) at its quantiles into this
+  /// many bins, each with its own position factors (ModelCalibration::activity_position_scale);
+  /// 1 = no bins. The bins' factors may be below 1: a bin's windows are alike in how much the
+  /// person moves, which is what made pooled factors below 1 unsafe.
+  int activity_bins = 3;
 };
+
+/// The observed body activity of a window of archive frames at 25 Hz (99 x n, n >= 2) [m/s]:
+/// the RMS over consecutive frames and the 16 kept joints (KeptJoints()) of the joint speed in
+/// the root's own frame (the root's motion left out: the root forecaster models that). About
+/// 0.05 m/s for a person standing and phoning, 0.5 m/s and more for one walking or waving.
+/// @throws std::invalid_argument if values is not 99 x n with n >= 2
+double CalcBodyActivity(const Eigen::Ref<const Eigen::MatrixXd>& values);
+
+/// "< 0.06 m/s", "0.06 - 0.21 m/s", ">= 0.21 m/s": bin b of calibration's activity bins.
+std::string ActivityBinLabel(const ModelCalibration& calibration, int b);
 
 /// The factors for model (its own calibration is ignored) from windows.
 /// @throws std::invalid_argument if windows is empty or sizes disagree with the model
@@ -63,6 +82,8 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
 /// kappa sigma_max, with the model's own calibration applied (as FitModelCalibration measures).
 struct CalibrationCoverage {
   std::vector<double> feature, position;
+  /// Per activity bin of the model's calibration (B x F), when it has bins.
+  std::vector<std::vector<double>> position_by_activity;
 };
 CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
                                             const CalibrationWindows& windows,

@@ -28,6 +28,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -307,9 +308,10 @@ struct GlobalMethod {
   GlobalRootMethod root = GlobalRootMethod::kStill;
   RootMotionOptions constant_velocity;                 ///< kConstantVelocity; up must be +y
   std::shared_ptr<const RootForecaster> learned_root;  ///< kLearned, non-null
-  /// (F) or empty: step k's sigma (and sqrt of the covariance) multiplied by
-  /// position_scale[k - 1] after the root is applied (ModelCalibration::position_scale).
-  std::vector<double> position_scale;
+  /// When set, step k's sigma (and sqrt of the covariance) is multiplied by the calibration's
+  /// position factor for the window's observed activity (ModelCalibration::PositionScale of
+  /// CalcBodyActivity) after the root is applied, as the simulation does.
+  std::optional<ModelCalibration> position_calibration;
 };
 using GlobalMethodList = std::vector<GlobalMethod>;
 

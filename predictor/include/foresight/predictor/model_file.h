@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -67,8 +68,22 @@ struct ModelCalibration {
   /// applied (the simulation's occupancy in W), so that 95 % of true joints fall inside the
   /// spheres of radius 2.80 sigma_max that the regions are built from.
   std::vector<double> position_scale;
+  /// Activity-conditioned position factors (Mondrian split-conformal): a window whose observed
+  /// body activity (CalcBodyActivity, calibration.h) falls in bin b, with bins split at the
+  /// ascending activity_edges [m/s] (B - 1 values), has its sphere factors from
+  /// activity_position_scale[b] (B x F) instead of position_scale. The GP's noise does not depend
+  /// on its input, so one factor per step is too wide for a person standing still and too narrow
+  /// for one waving; this is the part of that the held-out windows can measure.
+  std::vector<double> activity_edges;
+  std::vector<std::vector<double>> activity_position_scale;
   std::string fitted_on;  ///< what the factors were fitted on, for reports
   bool empty() const { return feature_scale.empty() && position_scale.empty(); }
+  /// The position factors (F values, or none) for a window of this activity [m/s]: its bin's
+  /// when the calibration is conditioned on activity and the activity is finite, else
+  /// position_scale.
+  std::span<const double> PositionScale(double activity) const;
+  /// The bin of activity (0 .. B - 1), or -1 without bins or for a non-finite activity.
+  int ActivityBin(double activity) const;
 };
 
 /// Everything a forecast needs: GP parameters, which features they model and how they are

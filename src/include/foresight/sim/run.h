@@ -11,7 +11,8 @@
 //                  the current robot capsules and the regions in use; empty likewise),
 //                  alpha_guard, alpha_pred, t_c (time to the predicted conflict [s]; empty when
 //                  there is none), fallback (1 if the step used the reactive law because the
-//                  forecast was stale, missing or failed)
+//                  forecast was stale, missing or failed), moving (1 if the robot moved: the
+//                  split of t_violation into t_violation_moving and t_intrusion_stopped)
 //   summary.json   safety.md 7: every SafetySummary field (safety_metrics.h) at the top level
 //                  (d_min, t_violation = t_violation_moving + t_intrusion_stopped, t_unsafe,
 //                  n_unsafe, hindsight_margin_min, contact energy, collisions, stops by cause,
@@ -25,9 +26,10 @@
 //
 // The run owns the folder (run_folder.h): it holds the folder's lock file .foresight.lock from
 // before the set-up to the end (a folder another live run holds is refused with InputError), and
-// once the set-up has passed it removes every output of a previous run (the four names above and
-// their temporary files) before it simulates, so no stale file (a video from an earlier run with
-// video) sits beside this run's summary. Every other file in the folder is left alone.
+// once the set-up has passed it removes every output of a previous run (the four names above,
+// the CLI's timeline.png and report.html, and their temporary files) before it simulates, so no
+// stale file (a video from an earlier run with video) sits beside this run's summary. Every other
+// file in the folder is left alone.
 //
 // Prediction: every update_period (a multiple of the control period; ceil(steps / stride)
 // updates per run, 300 for 12 s at 25 Hz) the forecaster predicts from the newest replay
@@ -64,6 +66,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -78,6 +81,8 @@
 
 namespace foresight::sim {
 
+struct RunSummary;
+
 struct RunOptions {
   std::filesystem::path out_dir;    ///< created if missing; locked for the run (run_folder.h)
   std::filesystem::path data_root;  ///< Human3.6M root (motion_io.h ResolveDataRoot)
@@ -87,6 +92,14 @@ struct RunOptions {
   /// Polled every control step; when it becomes true the run stops and writes its outputs with
   /// "complete": false (the CLI sets it from SIGINT).
   const std::atomic<bool>* stop_requested = nullptr;
+  /// Writes the outputs derived from log.csv and summary.json (the CLI's timeline.png and
+  /// report.html); called once they are written, also for a run that fails mid-way, while the
+  /// folder is still locked, so that another run cannot take the folder between the two. An
+  /// exception from it is reported on stderr and changes nothing else.
+  std::function<void(const RunSummary&)> after_outputs;
+  /// The names after_outputs writes: a previous run's copies are removed like every output, but
+  /// not reported as "not written by this run".
+  std::vector<std::string> derived_outputs;
   // Fault injection for tests (-1: off). Indices count from 0.
   /// The forecaster throws at this update (a predictor failure).
   int fail_prediction_at_update = -1;

@@ -1,0 +1,21 @@
+// report.html of a run folder (`foresight report RUN_DIR`, and the end of every `foresight run`):
+// one self-contained page to look at a run: the timeline (timeline.png inlined as a data: URI),
+// the video (video.mp4 referenced relatively: inlining megabytes of base64 would make the page
+// slow to open), summary.json as tables with the unit of every number, and the scenario. No
+// network, no external scripts, fonts or style sheets, so the folder can be copied or attached
+// as it is. A tiny inline script sets <body data-loaded="ok"> once the images have decoded and the
+// video's first frame has decoded ("error" otherwise), and data-images / data-video to what
+// they came to: what the browser test reads.
+#pragma once
+
+#include <filesystem>
+
+namespace foresight::cli {
+
+/// Writes dir/report.html atomically from dir/summary.json (required), scenario.yaml,
+/// timeline.png and video.mp4 (each optional) and returns its path.
+/// @throws InputError naming dir if it is not a folder, or summary.json if it is missing, not
+/// JSON or not a JSON object
+std::filesystem::path WriteRunReport(const std::filesystem::path& dir);
+
+}  // namespace foresight::cli
