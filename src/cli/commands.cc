@@ -11,6 +11,8 @@ void SetupAllCommands(CLI::App& app) {
   SetupRunCommand(app);
   SetupEvalCommand(app);
   SetupReportCommand(app);
+  SetupCompareCommand(app);
+  SetupSweepCommand(app);
 }
 
 }  // namespace foresight::cli

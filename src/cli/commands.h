@@ -12,6 +12,8 @@ void SetupValidateCommand(CLI::App& app);
 void SetupRunCommand(CLI::App& app);
 void SetupEvalCommand(CLI::App& app);
 void SetupReportCommand(CLI::App& app);
+void SetupCompareCommand(CLI::App& app);
+void SetupSweepCommand(CLI::App& app);
 
 /// Calls every Setup*Command above.
 void SetupAllCommands(CLI::App& app);

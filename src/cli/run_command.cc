@@ -12,11 +12,16 @@
 // exits with code 1 after the logs are written. The run owns DIR (run_folder.h): a DIR another
 // running `foresight run` holds is refused (exit 2, naming DIR and its PID), a stale lock of a
 // killed run is taken over with a warning, and a previous run's outputs are removed before
-// simulating; other files in DIR are left alone.
+// simulating; other files in DIR are left alone. `foresight compare` runs through the same
+// PrepareRun and RunPrepared (run_command.h), once per controller.
+#include "run_command.h"
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <iterator>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -27,27 +32,13 @@
 #include "foresight/predictor/motion_io.h"
 #include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
-#include "foresight/sim/run.h"
 #include "foresight/sim/run_forecast.h"
-#include "foresight/sim/scenario.h"
 #include "plot_script.h"
 #include "run_report.h"
 
 namespace foresight::cli {
 
 namespace {
-
-struct RunCommandOptions {
-  std::string scenario;       ///< the scenario file
-  std::string out;            ///< output directory
-  std::string data;           ///< dataset root flag (empty: $H36M_DIR, else the default)
-  bool no_video = false;      ///< skip the video
-  bool no_plots = false;      ///< skip timeline.png
-  bool quiet = false;         ///< no progress line
-  std::string model;          ///< overrides predictor.model (and selects the gp forecaster)
-  bool no_predictor = false;  ///< predictor.forecaster = none
-  std::string controller;     ///< overrides controller.mode (empty: the scenario's)
-};
 
 std::atomic<bool> g_stop_requested{false};
 
@@ -85,21 +76,63 @@ void WriteDerivedOutputs(const std::filesystem::path& dir, bool plots, DerivedOu
 }
 
 void RunRunCommand(const RunCommandOptions& options) {
-  const auto root = ResolveDataRoot(options.data);
-  sim::Scenario scenario = sim::ReadScenario(options.scenario, root);
+  const RunOutcome outcome = RunPrepared(PrepareRun(options), options);
+  const sim::RunSummary& summary = outcome.summary;
+  if (outcome.interrupted) std::exit(130);
+  if (summary.video_requested && !summary.video_written) {
+    throw std::runtime_error("video: " + summary.video_error);
+  }
+  if (!summary.complete) throw std::runtime_error("run incomplete: " + summary.error);
+}
+
+}  // namespace
+
+void AddSharedRunFlags(CLI::App* cmd, RunCommandOptions* options) {
+  cmd->add_option("--data", options->data,
+                  "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_flag("--no-plots", options->no_plots,
+                "Do not write timeline.png (scripts/plot_timeline.py, run with /usr/bin/python3 "
+                "and matplotlib); report.html is written either way");
+  cmd->add_flag("--quiet", options->quiet, "No progress line");
+  cmd->add_option("--seed", options->seed,
+                  "Overrides the scenario's seed (the predictor's samples; what a scenario draws "
+                  "from its ranges)")
+      ->check(CLI::NonNegativeNumber);
+  auto* model = cmd->add_option("--model", options->model,
+                                "Predictor model file (overrides predictor.model; default: the "
+                                "scenario's, else models/p1_6d.fsgp)");
+  cmd->add_flag("--no-predictor", options->no_predictor,
+                "Run without the GP predictor (predictor.forecaster: none; modes none and "
+                "reactive only, the predictive modes bring their forecaster)")
+      ->excludes(model);
+}
+
+PreparedRun PrepareRun(const RunCommandOptions& options) {
+  PreparedRun prepared;
+  prepared.data_root = ResolveDataRoot(options.data);
+  sim::Scenario& scenario = prepared.scenario;
+  scenario = sim::ReadScenario(options.scenario, prepared.data_root);
   if (!options.model.empty()) {
     scenario.predictor.forecaster = sim::ForecasterKind::kGp;
     scenario.predictor.model = options.model;
   }
   if (options.no_predictor) scenario.predictor.forecaster = sim::ForecasterKind::kNone;
-  if (!options.controller.empty()) {
-    // CLI11 has checked the name.
-    sim::StringToControllerMode(options.controller, &scenario.controller.mode);
+  if (options.seed >= 0) scenario.seed = static_cast<std::uint64_t>(options.seed);
+  if (!options.controller.empty() &&
+      !sim::StringToControllerMode(options.controller, &scenario.controller.mode)) {
+    throw InputError("unknown controller '" + options.controller +
+                     "' (one of none, reactive, constant_velocity, gp, oracle)");
   }
   if (scenario.controller.mode == sim::ControllerMode::kGp &&
       scenario.predictor.forecaster != sim::ForecasterKind::kGp) {
     throw InputError("controller mode gp acts on the GP forecast; drop --no-predictor");
   }
+  return prepared;
+}
+
+RunOutcome RunPrepared(const PreparedRun& prepared, const RunCommandOptions& options) {
+  const sim::Scenario& scenario = prepared.scenario;
   const sim::ForecastSource source = sim::SelectForecastSource(scenario);
   std::fprintf(stderr, "controller: %s\n", sim::ControllerModeToString(scenario.controller.mode));
   if (source == sim::ForecastSource::kGp) {
@@ -112,7 +145,7 @@ void RunRunCommand(const RunCommandOptions& options) {
   }
   sim::RunOptions run;
   run.out_dir = options.out;
-  run.data_root = root;
+  run.data_root = prepared.data_root;
   run.no_video = options.no_video;
   run.progress = !options.quiet;
   run.stop_requested = &g_stop_requested;
@@ -124,7 +157,8 @@ void RunRunCommand(const RunCommandOptions& options) {
   if (!options.no_plots) run.derived_outputs.push_back("timeline.png");
   g_stop_requested = false;
   auto previous = std::signal(SIGINT, OnSigint);
-  sim::RunSummary summary;
+  RunOutcome outcome;
+  sim::RunSummary& summary = outcome.summary;
   try {
     summary = sim::RunScenario(scenario, run);
   } catch (...) {
@@ -161,14 +195,12 @@ void RunRunCommand(const RunCommandOptions& options) {
   std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s%s%s\n", options.out.c_str(),
               summary.video_written ? ", video.mp4" : "", derived.timeline ? ", timeline.png" : "",
               derived.report ? ", report.html" : "");
-  if (!summary.complete && g_stop_requested) std::exit(130);
-  if (summary.video_requested && !summary.video_written) {
-    throw std::runtime_error("video: " + summary.video_error);
-  }
-  if (!summary.complete) throw std::runtime_error("run incomplete: " + summary.error);
+  std::fflush(stdout);  // before the next run's stderr lines
+  outcome.timeline = derived.timeline;
+  outcome.report = derived.report;
+  outcome.interrupted = !summary.complete && g_stop_requested;
+  return outcome;
 }
-
-}  // namespace
 
 void SetupRunCommand(CLI::App& app) {
   auto options = std::make_shared<RunCommandOptions>();
@@ -187,26 +219,14 @@ void SetupRunCommand(CLI::App& app) {
                   "another running 'foresight run' (lock file .foresight.lock) is refused with "
                   "exit code 2, a stale lock of a killed run is taken over with a warning")
       ->required();
-  cmd->add_option("--data", options->data,
-                  "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)")
-      ->check(CLI::ExistingDirectory);
   cmd->add_flag("--no-video", options->no_video, "Do not render or encode the video");
-  cmd->add_flag("--no-plots", options->no_plots,
-                "Do not write timeline.png (scripts/plot_timeline.py, run with /usr/bin/python3 "
-                "and matplotlib); report.html is written either way");
-  cmd->add_flag("--quiet", options->quiet, "No progress line");
-  auto* model = cmd->add_option("--model", options->model,
-                                "Predictor model file (overrides predictor.model; default: the "
-                                "scenario's, else models/p1_6d.fsgp)");
-  cmd->add_flag("--no-predictor", options->no_predictor,
-                "Run without the GP predictor (predictor.forecaster: none; modes none and "
-                "reactive only, the predictive modes bring their forecaster)")
-      ->excludes(model);
+  AddSharedRunFlags(cmd, options.get());
   cmd->add_option("--controller", options->controller,
                   "Controller mode, overrides controller.mode: none (alpha = 1), reactive (ISO "
                   "SSM on the current pose), constant_velocity | gp | oracle (act on a "
                   "constant-velocity, GP or true-future forecast)")
-      ->check(CLI::IsMember({"none", "reactive", "constant_velocity", "gp", "oracle"}));
+      ->check(CLI::IsMember(
+          std::vector<std::string>(std::begin(kControllerNames), std::end(kControllerNames))));
   cmd->callback([options]() { RunRunCommand(*options); });
 }
 

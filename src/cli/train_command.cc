@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "command_line.h"
 #include "commands.h"
 #include "foresight/predictor/calibration.h"
 #include "foresight/predictor/dataset.h"
@@ -442,16 +443,7 @@ void SetupTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, cmd]() {
-    std::ostringstream line;
-    line << "foresight train";
-    for (const CLI::Option* opt : cmd->get_options()) {
-      if (opt->count() == 0 || opt->get_name() == "--help") continue;
-      line << " " << opt->get_name();
-      for (const auto& r : opt->results()) {
-        if (opt->get_type_size() != 0) line << " " << r;
-      }
-    }
-    o->command_line = line.str();
+    o->command_line = CommandLineOf(*cmd);
     RunTrainCommand(*o);
   });
 }

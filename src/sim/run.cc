@@ -147,8 +147,10 @@ nlohmann::json RunSummary::ToJson() const {
   return j;
 }
 
-RunSummary RunScenario(const Scenario& scenario, const RunOptions& options) {
+RunSummary RunScenario(const Scenario& given, const RunOptions& options) {
   const auto wall_start = Clock::now();
+  // The person, clip and placement this seed draws (scenario.h); scenario.yaml records them.
+  const Scenario scenario = DrawScenarioVariations(given);
   InstallMujocoHandlers();
   ResetMujocoWarningMessages();
   SetMujocoContext(scenario.source.string() + " (setup)");

@@ -8,6 +8,8 @@
 #include <charconv>
 #include <cmath>
 #include <numbers>
+#include <optional>
+#include <random>
 #include <sstream>
 #include <string_view>
 
@@ -173,8 +175,11 @@ class Reader {
 };
 
 const std::vector<std::string> kTopKeys = {
-    "name",   "seed",  "physics_timestep", "control_period", "data",
-    "person", "robot", "controller",       "recording",      "predictor"};
+    "name",  "seed",       "physics_timestep", "control_period", "data", "person",
+    "robot", "controller", "recording",        "predictor",      "vary"};
+const std::vector<std::string> kVaryKeys = {"clips", "start_frame", "position_x", "position_y",
+                                            "yaw_deg"};
+const std::vector<std::string> kClipKeys = {"subject", "action", "subaction"};
 const std::vector<std::string> kDataKeys = {"subject", "action", "subaction", "start_frame",
                                             "duration"};
 const std::vector<std::string> kPersonKeys = {"position", "yaw_deg", "apply_root_motion"};
@@ -236,6 +241,29 @@ double* SsmField(SsmOptions* o, const std::string& key) {
   return nullptr;
 }
 
+// That the recording exists under data_root and holds `duration` from `start_frame`: the replay
+// (replay.h) uses the even archive frames as 25 Hz keyframes from start_frame and needs the one
+// at or after the end.
+void CheckRecording(const Reader& r, const YAML::Mark& clip_mark, const YAML::Mark& length_mark,
+                    const std::string& clip_keys, const std::filesystem::path& data_root,
+                    const SequenceId& sequence, long long start_frame, const std::string& start_key,
+                    double duration) {
+  if (!FindSequenceFile(data_root, sequence)) {
+    r.Fail(clip_mark, "recording " + sequence.ToString() + " (" + clip_keys + ") not found under " +
+                          (data_root / "dataset").string());
+  }
+  const int num_frames = ReadMotion(data_root, sequence).num_frames();
+  const int num_keyframes = static_cast<int>(std::ceil(duration / kReplayKeyframeDt - 1e-9)) + 1;
+  const long long last_frame = start_frame + 2LL * (num_keyframes - 1);
+  if (last_frame >= num_frames) {
+    std::ostringstream out;
+    out << "'data.duration' = " << duration << " s from " << start_key << " = " << start_frame
+        << " is out of range: " << sequence.ToString() << " has " << num_frames
+        << " frames (50 Hz) and this needs frame " << last_frame;
+    r.Fail(length_mark, out.str());
+  }
+}
+
 void ReadData(const Reader& r, const YAML::Node& node, const std::filesystem::path& data_root,
               DataSourceOptions* data) {
   const std::string path = "data";
@@ -271,25 +299,9 @@ void ReadData(const Reader& r, const YAML::Node& node, const std::filesystem::pa
   r.Range(data->duration > 0.0 && data->duration <= 3600.0, duration, "data.duration",
           "in (0, 3600] s");
   if (data_root.empty()) return;
-  if (!FindSequenceFile(data_root, data->sequence)) {
-    r.Fail(subject.Mark(), "recording " + data->sequence.ToString() + " (data.subject, " +
-                               "data.action, data.subaction) not found under " +
-                               (data_root / "dataset").string());
-  }
-  // The replay (replay.h) uses the even archive frames as 25 Hz keyframes from start_frame and
-  // needs the one at or after the end.
-  const int num_frames = ReadMotion(data_root, data->sequence).num_frames();
-  const int num_keyframes =
-      static_cast<int>(std::ceil(data->duration / kReplayKeyframeDt - 1e-9)) + 1;
-  const long long last_frame = data->start_frame + 2LL * (num_keyframes - 1);
-  if (last_frame >= num_frames) {
-    std::ostringstream out;
-    out << "'data.duration' = " << data->duration
-        << " s from 'data.start_frame' = " << data->start_frame
-        << " is out of range: " << data->sequence.ToString() << " has " << num_frames
-        << " frames (50 Hz) and this needs frame " << last_frame;
-    r.Fail(duration.Mark(), out.str());
-  }
+  CheckRecording(r, subject.Mark(), duration.Mark(), "data.subject, data.action, data.subaction",
+                 data_root, data->sequence, data->start_frame, "'data.start_frame'",
+                 data->duration);
 }
 
 void ReadPerson(const Reader& r, const YAML::Node& node, PersonOptions* person) {
@@ -537,6 +549,99 @@ void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* pr
 
 }  // namespace
 
+// [lo, hi] with lo <= hi, both within [min, max].
+DrawRange ReadRange(const Reader& r, const YAML::Node& node, const std::string& path, double min,
+                    double max, const std::string& unit) {
+  if (!node.IsSequence() || node.size() != 2) {
+    r.Fail(node.Mark(), Quote(path) + " must be a range [lo, hi]");
+  }
+  DrawRange range{r.Double(node[0], path + "[0]"), r.Double(node[1], path + "[1]")};
+  if (range.lo > range.hi) {
+    r.Fail(node.Mark(), Quote(path) + " = [" + node[0].Scalar() + ", " + node[1].Scalar() +
+                            "] is empty; lo must be <= hi");
+  }
+  if (range.lo < min || range.hi > max) {
+    std::ostringstream out;
+    out << Quote(path) << " = [" << node[0].Scalar() << ", " << node[1].Scalar()
+        << "] is out of range; must be within [" << min << ", " << max << "]" << unit;
+    r.Fail(node.Mark(), out.str());
+  }
+  return range;
+}
+
+SequenceId ReadClip(const Reader& r, const YAML::Node& node, const std::string& path) {
+  r.ExpectMap(node, path, kClipKeys);
+  SequenceId clip;
+  const YAML::Node subject = r.Require(node, path, "subject");
+  clip.subject = r.String(subject, path + ".subject");
+  const auto& subjects = ArchiveSubjects();
+  if (std::find(subjects.begin(), subjects.end(), clip.subject) == subjects.end()) {
+    r.Fail(subject.Mark(), Quote(path + ".subject") + " = " + Quote(clip.subject) +
+                               "; must be one of " + Join(subjects));
+  }
+  const YAML::Node action = r.Require(node, path, "action");
+  clip.action = r.String(action, path + ".action");
+  const auto& actions = ArchiveActions();
+  if (std::find(actions.begin(), actions.end(), clip.action) == actions.end()) {
+    r.Fail(action.Mark(), Quote(path + ".action") + " = " + Quote(clip.action) +
+                              "; must be one of " + Join(actions));
+  }
+  if (Reader::Has(node, "subaction")) {
+    const YAML::Node n = node["subaction"];
+    const long long v = r.Integer(n, path + ".subaction");
+    r.Range(v == 1 || v == 2, n, path + ".subaction", "1 or 2");
+    clip.subaction = static_cast<int>(v);
+  }
+  return clip;
+}
+
+void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::path& data_root,
+              const Scenario& s, ScenarioVariations* vary) {
+  const std::string path = "vary";
+  r.ExpectMap(node, path, kVaryKeys);
+  if (Reader::Has(node, "clips")) {
+    const YAML::Node n = node["clips"];
+    if (!n.IsSequence() || n.size() == 0) {
+      r.Fail(n.Mark(), "'vary.clips' must be a non-empty list of {subject, action, subaction}");
+    }
+    for (std::size_t i = 0; i < n.size(); ++i)
+      vary->clips.push_back(ReadClip(r, n[i], "vary.clips[" + std::to_string(i) + "]"));
+  }
+  if (Reader::Has(node, "start_frame")) {
+    vary->start_frame = ReadRange(r, node["start_frame"], "vary.start_frame", 0, 1000000, "");
+  }
+  if (Reader::Has(node, "position_x")) {
+    vary->position_x = ReadRange(r, node["position_x"], "vary.position_x", -50, 50, " m");
+  }
+  if (Reader::Has(node, "position_y")) {
+    vary->position_y = ReadRange(r, node["position_y"], "vary.position_y", -50, 50, " m");
+  }
+  if (Reader::Has(node, "yaw_deg")) {
+    const DrawRange deg = ReadRange(r, node["yaw_deg"], "vary.yaw_deg", -360, 360, " deg");
+    vary->yaw = DrawRange{deg.lo * kDegreesToRadians, deg.hi * kDegreesToRadians};
+  }
+  if (data_root.empty()) return;
+  // Every clip the run may draw must hold the run from the latest start frame it may draw.
+  const long long latest = vary->start_frame
+                               ? static_cast<long long>(std::floor(vary->start_frame->hi))
+                               : s.data.start_frame;
+  const std::string start_key =
+      vary->start_frame ? std::string("the largest 'vary.start_frame'") : "'data.start_frame'";
+  const YAML::Mark length_mark = vary->start_frame ? node["start_frame"].Mark() : node.Mark();
+  if (vary->clips.empty()) {
+    if (vary->start_frame) {
+      CheckRecording(r, node.Mark(), length_mark, "data.subject, data.action, data.subaction",
+                     data_root, s.data.sequence, latest, start_key, s.data.duration);
+    }
+    return;
+  }
+  for (std::size_t i = 0; i < vary->clips.size(); ++i) {
+    const YAML::Node clip = node["clips"][i];
+    CheckRecording(r, clip.Mark(), clip.Mark(), "vary.clips[" + std::to_string(i) + "]", data_root,
+                   vary->clips[i], latest, start_key, s.data.duration);
+  }
+}
+
 const char* ForecasterKindToString(ForecasterKind kind) {
   switch (kind) {
     case ForecasterKind::kNone:
@@ -612,6 +717,7 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
   ReadData(r, r.Require(root, "", "data"), data_root, &s.data);
   ReadPerson(r, r.Require(root, "", "person"), &s.person);
   ReadRobot(r, r.Require(root, "", "robot"), &s.robot);
+  if (Reader::Has(root, "vary")) ReadVary(r, root["vary"], data_root, s, &s.vary);
   if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
   if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
   const YAML::Node predictor_node = root["predictor"];
@@ -657,6 +763,30 @@ void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
 }
 
 }  // namespace
+
+Scenario DrawScenarioVariations(const Scenario& scenario) {
+  Scenario s = scenario;
+  const ScenarioVariations& vary = scenario.vary;
+  // Its own stream of the seed (the predictor's sampling uses the seed too).
+  std::mt19937_64 rng(scenario.seed ^ 0x5eed5ce7a210ULL);
+  auto uniform = [&](const DrawRange& range) {
+    return range.lo + (range.hi - range.lo) * std::uniform_real_distribution<double>(0, 1)(rng);
+  };
+  if (!vary.clips.empty()) {
+    const auto i = std::uniform_int_distribution<std::size_t>(0, vary.clips.size() - 1)(rng);
+    s.data.sequence = vary.clips[i];
+  }
+  if (vary.start_frame) {
+    s.data.start_frame = static_cast<int>(std::uniform_int_distribution<long long>(
+        static_cast<long long>(std::ceil(vary.start_frame->lo)),
+        static_cast<long long>(std::floor(vary.start_frame->hi)))(rng));
+  }
+  if (vary.position_x) s.person.position.x() = uniform(*vary.position_x);
+  if (vary.position_y) s.person.position.y() = uniform(*vary.position_y);
+  if (vary.yaw) s.person.yaw = uniform(*vary.yaw);
+  s.vary = {};
+  return s;
+}
 
 std::string WriteScenarioYaml(const Scenario& s) {
   YAML::Emitter out;
@@ -736,6 +866,30 @@ std::string WriteScenarioYaml(const Scenario& s) {
   for (double c : s.predictor.calibration) out << Num(c);
   out << YAML::EndSeq;
   out << YAML::EndMap;
+
+  const ScenarioVariations& vary = s.vary;
+  if (!vary.empty()) {
+    auto range = [&](const char* key, const std::optional<DrawRange>& r, double scale) {
+      if (!r) return;
+      out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << Num(r->lo * scale)
+          << Num(r->hi * scale) << YAML::EndSeq;
+    };
+    out << YAML::Key << "vary" << YAML::Value << YAML::BeginMap;
+    if (!vary.clips.empty()) {
+      out << YAML::Key << "clips" << YAML::Value << YAML::BeginSeq;
+      for (const SequenceId& c : vary.clips) {
+        out << YAML::Flow << YAML::BeginMap << YAML::Key << "subject" << YAML::Value << c.subject
+            << YAML::Key << "action" << YAML::Value << c.action << YAML::Key << "subaction"
+            << YAML::Value << c.subaction << YAML::EndMap;
+      }
+      out << YAML::EndSeq;
+    }
+    range("start_frame", vary.start_frame, 1.0);
+    range("position_x", vary.position_x, 1.0);
+    range("position_y", vary.position_y, 1.0);
+    range("yaw_deg", vary.yaw, 1.0 / kDegreesToRadians);
+    out << YAML::EndMap;
+  }
 
   out << YAML::EndMap;
   FORESIGHT_DEMAND(out.good());

@@ -147,6 +147,19 @@ foresight_cli_test(cli_run_help RC 0 CMD run --help
 # foresight report (issue 14; the page itself: tests/cli/report_test.cc, report_browser_test.cc).
 foresight_cli_test(cli_report_help RC 0 CMD report --help
   EXPECT "run_dir" "report.html" "self-contained")
+# foresight compare (issue 14, side by side; the outputs: tests/cli/compare_test.cc).
+foresight_cli_test(cli_compare_help RC 0 CMD compare --help
+  EXPECT "--controllers" "2 to 4" "constant_velocity" "compare.mp4" "compare.md" "compare.json"
+         "\\.foresight\\.lock" "ffmpeg" "4096")
+# foresight sweep (issue 11; the runs, resumption, --emit and --collect: sweep_command_test.cc).
+foresight_cli_test(cli_sweep_help RC 0 CMD sweep --help
+  EXPECT "--controllers" "--seeds" "--jobs" "--emit" "--collect" "sweep.csv" "sweep.md"
+         "sweep.png" "resumable" "GNU parallel" "Slurm")
+# --seed overrides the scenario's seed: the resolved scenario.yaml holds the one used.
+add_test(NAME cli_run_seed_override
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video --no-predictor --controller none --seed 7 && grep -q '^seed: 7$' \"$0/scenario.yaml\""
+          ${_scratch}/run_seed_override ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
+set_tests_properties(cli_run_seed_override PROPERTIES LABELS cli)
 # --controller gp: the GP-driven predictive controller on the smoke scenario; the summary holds
 # every safety.md 7 block (hindsight, split violation time, stops and reroutes, task numbers).
 add_test(NAME cli_run_smoke_controller_gp

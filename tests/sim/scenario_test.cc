@@ -207,7 +207,7 @@ TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
             "reroute_lift, reroute_shift)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sede: 3\n"),
             "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording, predictor)");
+            "control_period, data, person, robot, controller, recording, predictor, vary)");
   const std::string person_typo = R"(data:
   subject: S9
   action: walking
@@ -354,11 +354,86 @@ robot:
   EXPECT_THAT(message, HasSubstr("needs frame 150000"));
 }
 
+TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
+  const std::string text = std::string(kMinimal) + R"(vary:
+  clips:
+    - {subject: S9, action: walking, subaction: 1}
+    - {subject: S11, action: phoning}
+  start_frame: [0, 400]
+  position_x: [0.9, 1.2]
+  position_y: [-0.2, 0.2]
+  yaw_deg: [160, 200]
+)";
+  const Scenario s = ParseScenario(text, "vary.yaml", DataRoot());
+  ASSERT_EQ(s.vary.clips.size(), 2u);
+  EXPECT_EQ(s.vary.clips[1].subaction, 1);
+  // The ranges survive a round trip through the YAML a run writes before drawing.
+  const Scenario back = ParseScenario(WriteScenarioYaml(s), "back.yaml");
+  EXPECT_EQ(back.vary.clips[1].subject, "S11");
+  EXPECT_EQ(back.vary.position_x->hi, 1.2);
+  EXPECT_NEAR(back.vary.yaw->lo, 160 * std::numbers::pi / 180, 1e-12);
+  int clip_s11 = 0;
+  double x_min = 10, x_max = -10;
+  for (std::uint64_t seed = 0; seed < 200; ++seed) {
+    Scenario seeded = s;
+    seeded.seed = seed;
+    const Scenario d = DrawScenarioVariations(seeded);
+    EXPECT_TRUE(d.vary.empty());
+    EXPECT_GE(d.data.start_frame, 0);
+    EXPECT_LE(d.data.start_frame, 400);
+    EXPECT_GE(d.person.position.x(), 0.9);
+    EXPECT_LE(d.person.position.x(), 1.2);
+    EXPECT_GE(d.person.position.y(), -0.2);
+    EXPECT_LE(d.person.position.y(), 0.2);
+    EXPECT_GE(d.person.yaw, 160 * std::numbers::pi / 180 - 1e-12);
+    EXPECT_LE(d.person.yaw, 200 * std::numbers::pi / 180 + 1e-12);
+    EXPECT_EQ(d.person.position.z(), 0.0);  // not varied
+    clip_s11 += d.data.sequence.subject == "S11" ? 1 : 0;
+    x_min = std::min(x_min, d.person.position.x());
+    x_max = std::max(x_max, d.person.position.x());
+    // The same seed draws the same person; the drawn scenario has nothing left to draw.
+    const Scenario again = DrawScenarioVariations(seeded);
+    EXPECT_EQ(again.person.position, d.person.position);
+    EXPECT_EQ(again.data.start_frame, d.data.start_frame);
+    EXPECT_EQ(again.data.sequence.ToString(), d.data.sequence.ToString());
+    EXPECT_EQ(WriteScenarioYaml(d).find("\nvary:"), std::string::npos);
+  }
+  // Both clips and the whole range are drawn (200 uniform draws).
+  EXPECT_GT(clip_s11, 60);
+  EXPECT_LT(clip_s11, 140);
+  EXPECT_LT(x_min, 0.92);
+  EXPECT_GT(x_max, 1.18);
+  // Without a vary section nothing changes.
+  const Scenario fixed = ParseScenario(kMinimal, "fixed.yaml");
+  EXPECT_EQ(WriteScenarioYaml(DrawScenarioVariations(fixed)), WriteScenarioYaml(fixed));
+}
+
+TEST(ScenarioTest, VariationErrorsNameTheKey) {
+  const std::string base = std::string(kMinimal) + "vary:\n";
+  EXPECT_EQ(ErrorOf(base + "  position_x: [1.2, 0.9]\n"),
+            "12:15: 'vary.position_x' = [1.2, 0.9] is empty; lo must be <= hi");
+  EXPECT_EQ(ErrorOf(base + "  yaw_deg: [0, 400]\n"),
+            "12:12: 'vary.yaw_deg' = [0, 400] is out of range; must be within [-360, 360] "
+            "deg");
+  EXPECT_EQ(ErrorOf(base + "  start_frame: 5\n"),
+            "12:16: 'vary.start_frame' must be a range [lo, hi]");
+  EXPECT_THAT(ErrorOf(base + "  clips: [{subject: S9, action: running}]\n"),
+              HasSubstr("'vary.clips[0].action' = 'running'; must be one of"));
+  EXPECT_THAT(ErrorOf(base + "  speed: [1, 2]\n"), HasSubstr("unknown key 'speed' in vary"));
+  // Every clip must hold the run from the latest start frame the range allows.
+  EXPECT_THAT(ErrorOf(base + "  start_frame: [0, 100000]\n", DataRoot()),
+              HasSubstr("from the largest 'vary.start_frame' = 100000 is out of range"));
+  EXPECT_THAT(ErrorOf(base + "  clips: [{subject: S9, action: walking, subaction: 2}, {subject: "
+                             "S9, action: discussion}]\n",
+                      DataRoot()),
+              HasSubstr("(vary.clips[1]) not found under"));
+}
+
 TEST(ScenarioTest, SyntaxErrorsAndEmptyFilesArePlaced) {
   EXPECT_THAT(ErrorOf("data:\n  subject: [S9\n"), StartsWith("3:1: YAML syntax error: "));
   EXPECT_EQ(ErrorOf(""),
             "1:1: the scenario is empty (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording, predictor)");
+            "control_period, data, person, robot, controller, recording, predictor, vary)");
   EXPECT_THAT(ErrorOf("- 1\n- 2\n"), StartsWith("1:1: the scenario must be a mapping of keys"));
 }
 

@@ -51,11 +51,19 @@
 //     root_model: auto                # auto | learned | constant_velocity (root_motion.h)
 //     root_acceleration_sd: 0.5       # [m/s^2] its unmodelled acceleration, [0, 10]
 //     calibration: []                 # c_k >= 1 on kappa sigma: [] (1), [c] or 50 values
+//   vary:                             # optional section: draws from the seed (each optional)
+//     clips:                          # replace data.subject/action/subaction, one drawn
+//       - {subject: S9, action: walking, subaction: 1}
+//     start_frame: [0, 400]           # replaces data.start_frame, a whole frame in the range
+//     position_x: [0.9, 1.2]          # replaces person.position's x [m]
+//     position_y: [-0.2, 0.2]         # ... its y [m]
+//     yaw_deg: [160, 200]             # replaces person.yaw_deg [deg]
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -132,6 +140,23 @@ struct PredictorOptions {
   std::vector<double> calibration;
 };
 
+/// A closed interval [lo, hi] to draw from uniformly (lo == hi: that value).
+struct DrawRange {
+  double lo = 0.0, hi = 0.0;
+};
+
+/// Ranges and lists the run draws from with the scenario's seed (DrawScenarioVariations),
+/// replacing the fixed values; each is optional. The resolved scenario.yaml of a run holds the
+/// values drawn, not the ranges.
+struct ScenarioVariations {
+  std::vector<SequenceId> clips;         ///< replaces data's subject/action/subaction
+  std::optional<DrawRange> start_frame;  ///< archive frames (50 Hz), rounded to whole frames
+  std::optional<DrawRange> position_x;   ///< person.position.x [m]
+  std::optional<DrawRange> position_y;   ///< person.position.y [m]
+  std::optional<DrawRange> yaw;          ///< person.yaw [rad] (YAML: yaw_deg, in degrees)
+  bool empty() const { return clips.empty() && !start_frame && !position_x && !position_y && !yaw; }
+};
+
 /// One run, fully resolved (defaults filled in).
 struct Scenario {
   std::filesystem::path source;  ///< the file it was read from (empty if built in code)
@@ -145,6 +170,7 @@ struct Scenario {
   ControllerOptions controller;
   RecordingOptions recording;
   PredictorOptions predictor;
+  ScenarioVariations vary;  ///< empty once drawn (DrawScenarioVariations)
 };
 
 /// Reads and validates a scenario file. With a non-empty data_root, also checks that the
@@ -157,6 +183,11 @@ Scenario ReadScenario(const std::filesystem::path& path,
 /// The same from text; path_for_errors names it in messages and gives the default name.
 Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path& path_for_errors,
                        const std::filesystem::path& data_root = {});
+
+/// The scenario with every range and list of `vary` drawn from a generator seeded with
+/// scenario.seed alone (the same seed gives the same person, clip and placement; the order of
+/// the draws is fixed: clip, start frame, x, y, yaw) and `vary` cleared.
+Scenario DrawScenarioVariations(const Scenario& scenario);
 
 /// The resolved scenario as YAML (every key, defaults included; yaw written as yaw_deg).
 /// ParseScenario(WriteScenarioYaml(s)) reproduces s (except `source`).
