@@ -257,7 +257,7 @@ double CalcStepHindsightMargin(RunState* state) {
   }
   state->replay.CalcPose(t_w, &state->scratch_pose);
   append(CalcHumanCapsules(state->scratch_pose.p_WJ, state->scenario.controller.body));
-  return CalcHindsightMargin(state->sensed.robot, state->sensed.velocity, t_s,
+  return CalcHindsightMargin(state->sensed.robot, state->sensed.commanded_velocity, t_s,
                              std::span<const std::vector<Capsule>>(window.data(), n), ssm);
 }
 
@@ -413,6 +413,12 @@ void Sense(RunState* state) {
   const PandaVector path_velocity =
       state->trajectory.CalcPathVelocity(state->trajectory.path_time());
   CalcRobotCapsuleVelocities(scene, s.robot, path_velocity, &state->jac, &s.nominal_velocity);
+  s.commanded_velocity = s.nominal_velocity;
+  const double path_speed = state->trajectory.path_speed();
+  for (CapsuleVelocity& v : s.commanded_velocity) {
+    v.v0 *= path_speed;
+    v.v1 *= path_speed;
+  }
   SenseContacts(state);
 }
 
@@ -530,7 +536,10 @@ void Record(RunState* state) {
   step.ssm = IsFiniteAssessment(out.ssm)
                  ? out.ssm
                  : AssessSsm(s.robot, s.velocity, s.nominal_velocity, s.human, ssm_options);
-  step.robot_moving = step.ssm.max_robot_speed > ssm_options.contact_speed_max;
+  double commanded_speed = 0.0;
+  for (const CapsuleVelocity& v : s.commanded_velocity)
+    commanded_speed = std::max({commanded_speed, v.v0.norm(), v.v1.norm()});
+  step.robot_moving = commanded_speed > ssm_options.contact_speed_max;
   step.alpha = state->alpha;
   if (step.robot_moving) {
     step.hindsight_margin = CalcStepHindsightMargin(state);

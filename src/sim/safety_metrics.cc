@@ -410,7 +410,7 @@ void SafetyMetrics::Add(const SafetyStep& step) {
 
   // Contacts.
   const bool contact = !step.contacts.empty();
-  if (contact && !in_contact_ && ssm.max_robot_speed > options_.contact_speed_max) {
+  if (contact && !in_contact_ && step.robot_moving) {
     ++acc_.n_contact_critical;
   }
   CountEpisode(contact, &in_contact_, &acc_.n_contact);

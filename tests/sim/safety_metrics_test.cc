@@ -541,6 +541,7 @@ TEST(SafetyMetricsTest, ContactsCollisionsAndScaling) {
     step.dt = 0.1;
     step.ssm = Assessment(0.0, false, -0.1);
     step.ssm.max_robot_speed = rows[k].robot_speed;
+    step.robot_moving = rows[k].robot_speed > 0.01;
     step.contacts = rows[k].contacts;
     step.static_collisions = rows[k].static_collisions;
     step.self_collisions = rows[k].self_collisions;

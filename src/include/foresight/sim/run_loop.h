@@ -58,7 +58,10 @@ struct SensedState {
   std::vector<Capsule> robot;             ///< robot capsules from the simulated geoms
   std::vector<CapsuleVelocity> velocity;  ///< current end-point velocities [m/s]
   std::vector<CapsuleVelocity> nominal_velocity;  ///< the same at path speed 1 [m/s]
-  std::vector<ContactSample> contacts;            ///< robot-human contacts (MuJoCo, dist <= 0)
+  /// nominal_velocity at the current path speed: what the robot is commanded to do, apart from
+  /// what contacts do to it [m/s]
+  std::vector<CapsuleVelocity> commanded_velocity;
+  std::vector<ContactSample> contacts;  ///< robot-human contacts (MuJoCo, dist <= 0)
 };
 
 /// The forecast in use.

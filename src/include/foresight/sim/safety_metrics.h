@@ -201,8 +201,10 @@ struct SafetyStep {
   double t = 0.0;     ///< simulation time of the step [s]
   double dt = 0.0;    ///< control period the step stands for [s]
   SsmAssessment ssm;  ///< the ISO assessment of the step (ControllerOutput::ssm)
-  /// ssm.max_robot_speed > contact_speed_max: splits violation time into moving / stopped and
-  /// gates hindsight safety.
+  /// The robot's commanded link speed (path speed x the plan's link speeds, safety.md 7.2's
+  /// "commanded") > contact_speed_max: splits violation time into moving / stopped, gates
+  /// hindsight safety and makes a contact critical. Not the measured speed: a robot held still
+  /// that the person walks into is pushed by the contact, and that is not the robot moving.
   bool robot_moving = false;
   double alpha = 1.0;  ///< path speed applied in the step (Trajectory::Advance's result)
   /// CalcHindsightMargin of the step [m]; NaN when the robot does not move (or the true future
@@ -242,7 +244,7 @@ struct SafetySummary {
   double hindsight_margin_min = std::numeric_limits<double>::infinity();
   // Contacts (7.1).
   int n_contact = 0;  ///< contact episodes
-  /// of those, with ssm.max_robot_speed > contact_speed_max at the rising edge
+  /// of those, with robot_moving at the rising edge
   int n_contact_critical = 0;
   /// max over every contact sample of CalcContactEnergyRatio; 0 without contacts, +infinity
   /// after a moving head contact

@@ -1,0 +1,32 @@
+# S9 walks into the cell from 2.2 m in front of the robot (the recording's root motion).
+name: walking_s9_front
+seed: 1
+data:
+  subject: S9
+  action: walking
+  subaction: 1
+  start_frame: 0
+  duration: 10.0
+person:
+  position: [2.20, 0.00, 0.00]
+  yaw_deg: 180
+  apply_root_motion: true
+robot:
+  base_position: [0.0, 0.0, 0.75]
+  waypoints:
+    - [0.50, 0.30, 0.85]
+    - [0.45, 0.00, 1.05]
+    - [0.50, -0.30, 0.85]
+    - [0.45, 0.00, 1.05]
+  joint_speed_fraction: 1.0
+  profile: quintic
+  dwell_time: 0.1
+controller:
+  mode: gp
+recording:
+  video: true
+  camera: overview
+  width: 640
+  height: 480
+predictor:
+  root_motion: true
