@@ -50,4 +50,19 @@ inline std::string ReadBytes(const std::filesystem::path& path) {
 /// The source tree (tests/testdata/../..).
 inline std::filesystem::path SourceDir() { return TestDataDir().parent_path().parent_path(); }
 
+/// 'path', for a shell command line (appended piece by piece: GCC 12's -Wrestrict misfires on
+/// "'" + std::string&&).
+inline std::string Quote(const std::filesystem::path& p) {
+  std::string q = "'";
+  q += p.string();
+  q += "'";
+  return q;
+}
+
+/// The quoted smoke scenario of the source tree.
+inline std::string SmokeScenario() { return Quote(SourceDir() / "scenarios/smoke.yaml"); }
+
+/// " --data 'ROOT'" for the archive the tests use.
+inline std::string DataFlag() { return " --data " + Quote(DataRoot()); }
+
 }  // namespace foresight::testing

@@ -27,17 +27,9 @@ using nlohmann::json;
 using testing::ReadBytes;
 using testing::RunForesight;
 
-// Appended piece by piece (GCC 12's -Wrestrict misfires on "'" + std::string&&).
-std::string Quote(const fs::path& p) {
-  std::string q = "'";
-  q += p.string();
-  q += "'";
-  return q;
-}
-
-std::string SmokeScenario() { return Quote(testing::SourceDir() / "scenarios/smoke.yaml"); }
-
-std::string DataFlag() { return " --data " + Quote(testing::DataRoot()); }
+using testing::DataFlag;
+using testing::Quote;
+using testing::SmokeScenario;
 
 bool HaveDrawtext() {
   return std::system("ffmpeg -hide_banner -filters 2>/dev/null | grep -q ' drawtext '") == 0;

@@ -21,13 +21,7 @@ namespace fs = std::filesystem;
 using testing::ReadBytes;
 using testing::RunForesight;
 
-// Appended piece by piece (GCC 12's -Wrestrict misfires on "'" + std::string&&).
-std::string Quote(const fs::path& p) {
-  std::string q = "'";
-  q += p.string();
-  q += "'";
-  return q;
-}
+using testing::Quote;
 
 std::string FindChromium() {
   for (const char* candidate : {"/usr/bin/chromium", "/usr/bin/chromium-browser"}) {

@@ -26,17 +26,9 @@ void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
 
-// Appended piece by piece (GCC 12's -Wrestrict misfires on "'" + std::string&&).
-std::string Quote(const fs::path& p) {
-  std::string q = "'";
-  q += p.string();
-  q += "'";
-  return q;
-}
-
-std::string SmokeScenario() { return Quote(testing::SourceDir() / "scenarios/smoke.yaml"); }
-
-std::string DataFlag() { return " --data " + Quote(testing::DataRoot()); }
+using testing::DataFlag;
+using testing::Quote;
+using testing::SmokeScenario;
 
 bool HaveMatplotlib() {
   return std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0;

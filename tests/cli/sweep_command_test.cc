@@ -37,15 +37,11 @@ std::string TwoScenarios(const fs::path& dir) {
   text.replace(at, from.size(), "position: [1.4, 0.0, 0.0]");
   text += "vary:\n  position_x: [1.3, 1.6]\n";  // each seed places the person anew
   std::ofstream(dir / "far.yaml") << text;
-  std::string quoted = "'";  // piece by piece: GCC 12's -Wrestrict misfires on "'" + string
-  quoted += dir.string();
-  quoted += "'";
-  return quoted;
+  return testing::Quote(dir);
 }
 
 std::string Common() {
-  return " --controllers none,reactive --no-predictor --jobs 2 --data '" +
-         testing::DataRoot().string() + "'";
+  return " --controllers none,reactive --no-predictor --jobs 2" + testing::DataFlag();
 }
 
 TEST(SweepCommandTest, RunsResumesAndRedoesABrokenRun) {
