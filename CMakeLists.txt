@@ -51,8 +51,12 @@ find_package(yaml-cpp REQUIRED)
 # Where tests and defaults find the shared data and fixtures (../shared beside the checkout).
 set(FORESIGHT_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder (data, fixtures)")
 
+include(GNUInstallDirs)
 add_subdirectory(predictor)
 add_subdirectory(src)
+# cmake --install build --prefix P: the program, libraries, headers, shipped files and the CMake
+# package (find_package(Foresight) -> Foresight::predictor, Foresight::sim).
+include(cmake/ForesightInstall.cmake)
 
 if(FORESIGHT_BUILD_TESTS)
   enable_testing()

@@ -15,10 +15,14 @@ function(foresight_component name)
     file(WRITE ${sources} "// empty component ${name}\n")
   endif()
   add_library(foresight_${name} STATIC ${sources})
-  target_include_directories(foresight_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  target_include_directories(foresight_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                                PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(foresight_${name} PUBLIC Eigen3::Eigen ${ARGN})
+  # Installed and exported as Foresight::<name> (cmake/ForesightInstall.cmake).
+  set_target_properties(foresight_${name} PROPERTIES EXPORT_NAME ${name})
   add_library(foresight::${name} ALIAS foresight_${name})
+  add_library(Foresight::${name} ALIAS foresight_${name})
 endfunction()
 
 foresight_component(motion)
@@ -35,4 +39,12 @@ foresight_component(eval foresight_forecast foresight_metrics OpenMP::OpenMP_CXX
 add_library(foresight_predictor INTERFACE)
 target_link_libraries(foresight_predictor INTERFACE foresight_motion foresight_gp foresight_forecast foresight_eval
                                                         foresight_metrics)
+set_target_properties(foresight_predictor PROPERTIES EXPORT_NAME predictor)
 add_library(foresight::predictor ALIAS foresight_predictor)
+add_library(Foresight::predictor ALIAS foresight_predictor)
+
+# -march=x86-64-v3 is global here (top-level CMakeLists.txt): code compiled against the installed
+# headers must use it too, or Eigen's alignment (and so the ABI of fixed-size types) differs.
+if(FORESIGHT_HOST_HAS_AVX2)
+  target_compile_options(foresight_motion INTERFACE $<INSTALL_INTERFACE:-march=x86-64-v3>)
+endif()

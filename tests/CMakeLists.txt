@@ -45,3 +45,14 @@ endif()
 if(TARGET predictor_forecast_forecast_test)
   target_link_libraries(predictor_forecast_forecast_test PRIVATE ZLIB::ZLIB)
 endif()
+
+# The CMake package: installs this build into a scratch prefix, builds and runs the consumer
+# project (tests/install/consumer) against it, and runs the installed program from elsewhere.
+# no_sanitizer: the installed static libraries of an ASan build need -fsanitize=... on the
+# consumer's link line, which the package does not carry; the sanitizer build checks nothing
+# here that the cli tests do not.
+add_test(NAME install_package
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR}
+                 ${CMAKE_SOURCE_DIR} ${FORESIGHT_SHARED_DIR}/data/h3.6m
+                 ${CMAKE_BINARY_DIR}/test_scratch/install ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
+set_tests_properties(install_package PROPERTIES LABELS "install;no_sanitizer" TIMEOUT 300)

@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "foresight: GP forecasts of human motion and speed-and-separation monitoring of a robot "
       "arm, in simulation.\nData: --data DIR, else $H36M_DIR, else ../shared/data/h3.6m."};
-  app.set_version_flag("--version", "foresight 0.1.0");
+  app.set_version_flag("--version", "foresight " FORESIGHT_VERSION);  // project() VERSION
   app.require_subcommand(1);
   foresight::cli::SetupAllCommands(app);
   try {

@@ -5,7 +5,8 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <vector>
+
+#include "foresight/sim/share_dir.h"
 
 namespace foresight::cli {
 
@@ -35,11 +36,9 @@ std::string LastLine(const std::string& text) {
 }  // namespace
 
 std::filesystem::path FindPlotScript(const std::string& name) {
-  const std::filesystem::path relative = std::filesystem::path("scripts") / name;
-  std::vector<std::filesystem::path> candidates = {relative};
+  const std::filesystem::path candidates[] = {std::filesystem::path("scripts") / name,
+                                              sim::FindShareDir("scripts") / name};
   std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) candidates.push_back(exe.parent_path().parent_path() / relative);
   for (const auto& p : candidates) {
     if (std::filesystem::exists(p, ec)) return std::filesystem::absolute(p, ec);
   }

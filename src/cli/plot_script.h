@@ -11,8 +11,9 @@ namespace foresight::cli {
 /// The interpreter the scripts are written for (a pyenv `python3` on PATH may lack matplotlib).
 inline constexpr const char* kPlotPython = "/usr/bin/python3";
 
-/// scripts/<name>: relative to the current directory, else in the source tree above the build
-/// folder holding the executable (build-x/foresight -> scripts/<name>). Empty if neither exists.
+/// scripts/<name>: relative to the current directory, else in sim::FindShareDir("scripts") (the
+/// source tree's scripts/, or <prefix>/share/foresight/scripts when installed). Empty if neither
+/// exists.
 std::filesystem::path FindPlotScript(const std::string& name);
 
 /// What became of one plot script run.

@@ -11,6 +11,7 @@
 #include "foresight/predictor/calibration.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/random.h"
+#include "foresight/sim/share_dir.h"
 
 namespace foresight::sim {
 namespace {
@@ -36,9 +37,7 @@ const std::vector<int>& PartJoints() {
   return joints;
 }
 
-std::filesystem::path DefaultModelPath() {
-  return std::filesystem::path(FORESIGHT_MODELS_DIR) / "p1_6d.fsgp";
-}
+std::filesystem::path DefaultModelPath() { return FindShareDir("models") / "p1_6d.fsgp"; }
 
 std::filesystem::path ResolveModelPath(const std::string& model,
                                        const std::filesystem::path& scenario_file) {
@@ -49,7 +48,7 @@ std::filesystem::path ResolveModelPath(const std::string& model,
     const std::filesystem::path p(model);
     candidates.push_back(p);
     if (p.is_relative()) {
-      candidates.push_back(std::filesystem::path(FORESIGHT_MODELS_DIR).parent_path() / p);
+      candidates.push_back(FindShareDir("models").parent_path() / p);
     }
   }
   std::string looked;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <future>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -46,7 +47,7 @@ constexpr double kMaxDrawnRegionRadius = 0.6;
 
 constexpr const char* kLogHeader =
     "t,d,closest_robot_link,closest_human_part,S_p,v_dir,alpha_now,alpha,state,contact,"
-    "cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback,moving\n";
+    "cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback,moving,obs_age\n";
 
 std::string Fixed(double v, int digits) {
   if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
@@ -315,6 +316,22 @@ void DecorateScene(const RunState& state, mjvScene* scn) {
 
 const char* RunLogHeader() { return kLogHeader; }
 
+// Per keyframe, the newest one observed by then: `latency` frames old, and a dropped frame holds
+// the one before (drawn from the seed; the first frame always arrives).
+std::vector<int> MakeObservedKeyframes(int num_keyframes, const SensingOptions& sensing,
+                                       std::uint64_t seed) {
+  const int lag = static_cast<int>(std::lround(sensing.latency / HumanReplay::kKeyframeDt));
+  std::mt19937_64 rng(seed ^ 0x5e45e4ULL);
+  std::bernoulli_distribution lost(sensing.dropout);
+  std::vector<int> received(static_cast<std::size_t>(num_keyframes));
+  for (int k = 0; k < num_keyframes; ++k) {
+    received[k] = k == 0 || !lost(rng) ? k : received[k - 1];
+  }
+  std::vector<int> observed(static_cast<std::size_t>(num_keyframes));
+  for (int k = 0; k < num_keyframes; ++k) observed[k] = received[std::max(0, k - lag)];
+  return observed;
+}
+
 NominalTask CalcNominalTask(Trajectory trajectory, int num_steps, double dt) {
   for (int i = 0; i < num_steps; ++i) trajectory.Advance(1.0, dt);
   NominalTask out;
@@ -356,6 +373,8 @@ RunState::RunState(const Scenario& scenario_in, const RunOptions& options_in)
       std::max(1, static_cast<int>(std::lround(scenario.predictor.update_period / control_dt)));
   for (const auto& c : PandaCapsules()) capsule_names.push_back(c.name);
   nominal = CalcNominalTask(trajectory, num_control_steps, control_dt);
+  observed_keyframe =
+      MakeObservedKeyframes(replay.num_keyframes(), scenario.sensing, scenario.seed);
 
   if (forecaster != nullptr) {
     // The metrics report numbers for every forecaster (Summarize names the real one).
@@ -402,6 +421,13 @@ void StartVideo(RunState* state) {
   }
 }
 
+// The newest keyframe the sensing delivers by time t.
+int ObservedKeyframe(const RunState& state, double t) {
+  const int k = std::min(state.replay.num_keyframes() - 1,
+                         static_cast<int>(std::floor(t / HumanReplay::kKeyframeDt + 1e-9)));
+  return state.observed_keyframe[std::max(0, k)];
+}
+
 void Sense(RunState* state) {
   SensedState& s = state->sensed;
   const Scene& scene = state->scene;
@@ -413,6 +439,16 @@ void Sense(RunState* state) {
   const PandaVector path_velocity =
       state->trajectory.CalcPathVelocity(state->trajectory.path_time());
   CalcRobotCapsuleVelocities(scene, s.robot, path_velocity, &state->jac, &s.nominal_velocity);
+  if (state->scenario.sensing.empty()) {
+    s.observed_human = s.human;
+    s.observation_age = 0.0;
+  } else {
+    const int k = ObservedKeyframe(*state, s.t);
+    thread_local HumanPose observed;
+    state->replay.CalcKeyframePose(k, &observed);
+    s.observed_human = CalcHumanCapsules(observed.p_WJ, state->scenario.controller.body);
+    s.observation_age = s.t - k * HumanReplay::kKeyframeDt;
+  }
   s.commanded_velocity = s.nominal_velocity;
   const double path_speed = state->trajectory.path_speed();
   for (CapsuleVelocity& v : s.commanded_velocity) {
@@ -428,10 +464,8 @@ void Predict(RunState* state) {
   if (state->forecaster == nullptr || state->step % state->update_stride != 0) return;
   const int index = f.num_attempts++;
   const HumanReplay& replay = state->replay;
-  // The newest keyframe at or before t.
-  const int k =
-      std::min(replay.num_keyframes() - 1,
-               static_cast<int>(std::floor(state->sensed.t / HumanReplay::kKeyframeDt + 1e-9)));
+  // The newest keyframe observed at t.
+  const int k = ObservedKeyframe(*state, state->sensed.t);
   f.updated_this_step = true;
   // This update if it was prefetched for this keyframe; then start the next one.
   std::future<PredictionUpdate> prefetched;
@@ -445,10 +479,7 @@ void Predict(RunState* state) {
   }
   const int next_step = state->step + state->update_stride;
   if (state->options.prefetch_forecast && next_step < state->num_control_steps) {
-    const int next_k =
-        std::min(replay.num_keyframes() - 1,
-                 static_cast<int>(
-                     std::floor(next_step * state->control_dt / HumanReplay::kKeyframeDt + 1e-9)));
+    const int next_k = ObservedKeyframe(*state, next_step * state->control_dt);
     const RunForecaster* forecaster = state->forecaster.get();
     const std::uint64_t seed = PredictionSeed(state->scenario.seed, index + 1);
     f.next = std::async(std::launch::async,
@@ -497,8 +528,8 @@ void Control(RunState* state) {
   in.robot.max_alpha_decrease_rate = state->trajectory.CalcMaxSpeedScaleDecreaseRate();
   in.robot.human_contact = !s.contacts.empty();
   in.human = HumanOccupancy{};
-  in.human.t_observed = s.t;
-  in.human.current = s.human;
+  in.human.t_observed = s.t - s.observation_age;
+  in.human.current = s.observed_human;
   if (f.have) {
     // The newest observation the forecast used (the current capsules are at t).
     in.human.t_observed = f.update.t_observed;
@@ -533,7 +564,8 @@ void Record(RunState* state) {
   step.dt = state->control_dt;
   // A faulted controller step (e.g. the injected NaN input) has no usable ISO assessment; the
   // metrics take the true geometry's.
-  step.ssm = IsFiniteAssessment(out.ssm)
+  // With sensing effects the controller assessed what it observed; the metrics take the truth.
+  step.ssm = IsFiniteAssessment(out.ssm) && state->scenario.sensing.empty()
                  ? out.ssm
                  : AssessSsm(s.robot, s.velocity, s.nominal_velocity, s.human, ssm_options);
   double commanded_speed = 0.0;
@@ -576,7 +608,9 @@ void Record(RunState* state) {
     log += row;
   }
   log += out.fallback ? ",1" : ",0";
-  log += step.robot_moving ? ",1\n" : ",0\n";
+  log += step.robot_moving ? ",1" : ",0";
+  std::snprintf(row, sizeof(row), ",%.3f\n", s.observation_age);
+  log += row;
 }
 
 void RecordVideoFrame(RunState* state) {

@@ -176,7 +176,8 @@ class Reader {
 
 const std::vector<std::string> kTopKeys = {
     "name",  "seed",       "physics_timestep", "control_period", "data", "person",
-    "robot", "controller", "recording",        "predictor",      "vary"};
+    "robot", "controller", "recording",        "predictor",      "vary", "sensing"};
+const std::vector<std::string> kSensingKeys = {"latency", "dropout"};
 const std::vector<std::string> kVaryKeys = {"clips", "start_frame", "position_x", "position_y",
                                             "yaw_deg"};
 const std::vector<std::string> kClipKeys = {"subject", "action", "subaction"};
@@ -718,6 +719,24 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
   ReadPerson(r, r.Require(root, "", "person"), &s.person);
   ReadRobot(r, r.Require(root, "", "robot"), &s.robot);
   if (Reader::Has(root, "vary")) ReadVary(r, root["vary"], data_root, s, &s.vary);
+  if (Reader::Has(root, "sensing")) {
+    const YAML::Node node = root["sensing"];
+    r.ExpectMap(node, "sensing", kSensingKeys);
+    if (Reader::Has(node, "latency")) {
+      const YAML::Node n = node["latency"];
+      s.sensing.latency = r.Double(n, "sensing.latency");
+      const double frames = s.sensing.latency / kReplayKeyframeDt;
+      r.Range(s.sensing.latency >= 0.0 && s.sensing.latency <= 1.0 &&
+                  std::abs(frames - std::round(frames)) < 1e-6,
+              n, "sensing.latency", "a multiple of 0.04 s in [0, 1] s (25 Hz frames)");
+    }
+    if (Reader::Has(node, "dropout")) {
+      const YAML::Node n = node["dropout"];
+      s.sensing.dropout = r.Double(n, "sensing.dropout");
+      r.Range(s.sensing.dropout >= 0.0 && s.sensing.dropout <= 0.9, n, "sensing.dropout",
+              "in [0, 0.9]");
+    }
+  }
   if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
   if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
   const YAML::Node predictor_node = root["predictor"];
@@ -865,6 +884,11 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "calibration" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (double c : s.predictor.calibration) out << Num(c);
   out << YAML::EndSeq;
+  out << YAML::EndMap;
+
+  out << YAML::Key << "sensing" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "latency" << YAML::Value << Num(s.sensing.latency);
+  out << YAML::Key << "dropout" << YAML::Value << Num(s.sensing.dropout);
   out << YAML::EndMap;
 
   const ScenarioVariations& vary = s.vary;

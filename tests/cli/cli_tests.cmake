@@ -123,7 +123,7 @@ add_test(NAME cli_run_without_ffmpeg_summary
 set_tests_properties(cli_run_without_ffmpeg_summary PROPERTIES LABELS cli DEPENDS cli_run_without_ffmpeg)
 # The default GP predictor: its summary block and log columns, and where the model came from.
 add_test(NAME cli_run_smoke_predictor
-  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback,moving$'"
+  COMMAND sh -c "rm -rf \"$0\" && \"$1\" run \"$2\" --out \"$0\" --quiet --no-video 2>\"$0.err\" && grep -q 'predictor: gp, model .*models/p1_6d.fsgp' \"$0.err\" && grep -q '\"forecaster\": \"gp\"' \"$0/summary.json\" && grep -q '\"num_updates\": 75' \"$0/summary.json\" && head -1 \"$0/log.csv\" | grep -q ',cycles,pred_age,pred_d_min,alpha_guard,alpha_pred,t_c,fallback,moving,obs_age$'"
           ${_scratch}/run_smoke_predictor ${_foresight} ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml)
 set_tests_properties(cli_run_smoke_predictor PROPERTIES LABELS cli TIMEOUT 300)
 # --no-predictor (with the reactive controller; the GP mode needs the GP): the summary says so

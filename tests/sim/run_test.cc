@@ -66,7 +66,7 @@ predictor:
 )";
 
 // log.csv's columns (run.h).
-constexpr size_t kLogColumns = 18;
+constexpr size_t kLogColumns = 19;
 
 // Splits a CSV line into its fields (empty fields kept).
 std::vector<std::string> Fields(const std::string& line) {
@@ -230,6 +230,7 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
   EXPECT_EQ(header[13], "alpha_guard");
   EXPECT_EQ(header[16], "fallback");
   EXPECT_EQ(header[17], "moving");
+  EXPECT_EQ(header[18], "obs_age");
   double t_moving = 0.0, t_stopped = 0.0;  // [s] d < S_p while moving / stopped, from the log
   int n = 0;
   while (std::getline(rows, line)) {
@@ -315,6 +316,53 @@ TEST_F(RunTest, CalibrationWidensTheRegions) {
   RunScenario(scenario, options);
   // sigma at 0.4 s = 0.5 * 0.5 m/s^2 * 0.16 s^2 = 0.04 m on every joint: kappa sigma = 0.112 m.
   EXPECT_NEAR(radius() - plain, 2.80 * 0.04, 1e-9);
+}
+
+TEST_F(RunTest, SensingDelaysWhatThePredictorAndTheControllerSeeNotTheMetrics) {
+  // Controller none: the robot moves the same either way, so the true metrics must not change.
+  Scenario plain = ShortScenario();
+  plain.data.duration = 1.0;
+  Scenario sensed = plain;
+  sensed.sensing.latency = 0.12;
+  sensed.sensing.dropout = 0.3;
+  RunOptions options = Options();
+  const std::string log_plain = RunLog(plain, options);
+  const nlohmann::json a = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  const std::string log_sensed = RunLog(sensed, options);
+  const nlohmann::json b = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  for (const char* key : {"d_min", "t_violation", "t_violation_moving", "t_unsafe", "n_contact"}) {
+    EXPECT_EQ(a[key], b[key]) << key;
+  }
+  // Older observations: more forecasts' 0.4 s horizon ends inside the run.
+  EXPECT_GT(b["prediction"]["horizons"]["0.4"]["num_updates"].get<int>(),
+            a["prediction"]["horizons"]["0.4"]["num_updates"].get<int>());
+  // What was observed is older: the log's observation age is at least the latency once the run
+  // is past it, more after a dropped frame, and the forecast in use is at least as old.
+  std::istringstream rows_plain(log_plain), rows_sensed(log_sensed);
+  std::string p, q;
+  std::getline(rows_plain, p);
+  std::getline(rows_sensed, q);
+  int older = 0, steps = 0, d_differs = 0;
+  while (std::getline(rows_plain, p) && std::getline(rows_sensed, q)) {
+    const auto fp = Fields(p), fq = Fields(q);
+    ASSERT_EQ(fq.size(), kLogColumns);
+    const double t = std::stod(fq[0]), age = std::stod(fq[18]);
+    EXPECT_EQ(std::stod(fp[18]), 0.0);
+    if (t >= 0.12 - 1e-9) {
+      ++steps;
+      EXPECT_GE(age, 0.12 - 1e-9) << t;
+      older += age > 0.12 + 0.04 - 1e-9 ? 1 : 0;
+      EXPECT_GE(std::stod(fq[11]) + 1e-9, age - 0.04) << t;  // pred_age: the forecast's input
+    } else {
+      EXPECT_NEAR(age, t, 1e-9);  // the first frame is all there is
+    }
+    d_differs += fp[1] != fq[1] ? 1 : 0;  // the controller's own d is of the observed person
+  }
+  EXPECT_GT(steps, 50);
+  EXPECT_GT(older, 0);  // some frame was dropped (p = 0.3 over 22 frames)
+  EXPECT_GT(d_differs, 0);
+  // The draws come from the seed: the same run again gives the same log.
+  EXPECT_EQ(RunLog(sensed, options), log_sensed);
 }
 
 TEST_F(RunTest, WithoutForecasterThereAreNoPredictionNumbers) {

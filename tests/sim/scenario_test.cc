@@ -205,9 +205,10 @@ TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
             "resume_margin, resume_alpha, check_horizon, max_prediction_age, reroute_alpha, "
             "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
             "reroute_lift, reroute_shift)");
-  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sede: 3\n"),
-            "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording, predictor, vary)");
+  EXPECT_EQ(
+      ErrorOf(std::string(kMinimal) + "sede: 3\n"),
+      "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
+      "control_period, data, person, robot, controller, recording, predictor, vary, sensing)");
   const std::string person_typo = R"(data:
   subject: S9
   action: walking
@@ -408,6 +409,24 @@ TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
   EXPECT_EQ(WriteScenarioYaml(DrawScenarioVariations(fixed)), WriteScenarioYaml(fixed));
 }
 
+TEST(ScenarioTest, ReadsTheSensingSection) {
+  const Scenario s = ParseScenario(
+      std::string(kMinimal) + "sensing:\n  latency: 0.08\n  dropout: 0.25\n", "s.yaml");
+  EXPECT_EQ(s.sensing.latency, 0.08);
+  EXPECT_EQ(s.sensing.dropout, 0.25);
+  EXPECT_TRUE(ParseScenario(kMinimal, "m.yaml").sensing.empty());
+  const Scenario back = ParseScenario(WriteScenarioYaml(s), "back.yaml");
+  EXPECT_EQ(back.sensing.latency, 0.08);
+  EXPECT_EQ(back.sensing.dropout, 0.25);
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sensing:\n  latency: 0.05\n"),
+            "12:12: 'sensing.latency' = 0.05 is out of range; must be a multiple of 0.04 s in "
+            "[0, 1] s (25 Hz frames)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sensing:\n  dropout: 1\n"),
+            "12:12: 'sensing.dropout' = 1 is out of range; must be in [0, 0.9]");
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "sensing:\n  noise: 0.01\n"),
+              HasSubstr("unknown key 'noise' in sensing (known keys: latency, dropout)"));
+}
+
 TEST(ScenarioTest, VariationErrorsNameTheKey) {
   const std::string base = std::string(kMinimal) + "vary:\n";
   EXPECT_EQ(ErrorOf(base + "  position_x: [1.2, 0.9]\n"),
@@ -431,9 +450,10 @@ TEST(ScenarioTest, VariationErrorsNameTheKey) {
 
 TEST(ScenarioTest, SyntaxErrorsAndEmptyFilesArePlaced) {
   EXPECT_THAT(ErrorOf("data:\n  subject: [S9\n"), StartsWith("3:1: YAML syntax error: "));
-  EXPECT_EQ(ErrorOf(""),
-            "1:1: the scenario is empty (known keys: name, seed, physics_timestep, "
-            "control_period, data, person, robot, controller, recording, predictor, vary)");
+  EXPECT_EQ(
+      ErrorOf(""),
+      "1:1: the scenario is empty (known keys: name, seed, physics_timestep, "
+      "control_period, data, person, robot, controller, recording, predictor, vary, sensing)");
   EXPECT_THAT(ErrorOf("- 1\n- 2\n"), StartsWith("1:1: the scenario must be a mapping of keys"));
 }
 

@@ -32,7 +32,8 @@
 
 namespace foresight::sim {
 
-/// The committed default model, <source tree>/models/p1_6d.fsgp.
+/// The committed default model, FindShareDir("models")/p1_6d.fsgp: <source tree>/models/
+/// p1_6d.fsgp, or the installed <prefix>/share/foresight/models/p1_6d.fsgp (share_dir.h).
 std::filesystem::path DefaultModelPath();
 
 /// Loads the predictor model of a scenario (ResolveModelPath) and checks it against the
@@ -47,8 +48,9 @@ PredictorModel LoadScenarioModel(const PredictorOptions& options,
 const std::vector<int>& PartJoints();
 
 /// Where `model` (PredictorOptions::model) is: empty -> DefaultModelPath(); an absolute path as
-/// it is; a relative path against the current directory, then against the source tree (the
-/// parent of FORESIGHT_MODELS_DIR), so "models/p2_6d.fsgp" works from anywhere in the checkout.
+/// it is; a relative path against the current directory, then against the parent of
+/// FindShareDir("models") (the source tree, or <prefix>/share/foresight when installed), so
+/// "models/p2_6d.fsgp" works from anywhere.
 /// @throws InputError "<scenario_file>: predictor.model '<model>' not found (looked at ...)"
 std::filesystem::path ResolveModelPath(const std::string& model,
                                        const std::filesystem::path& scenario_file);

@@ -12,7 +12,9 @@
 //                  alpha_guard, alpha_pred, t_c (time to the predicted conflict [s]; empty when
 //                  there is none), fallback (1 if the step used the reactive law because the
 //                  forecast was stale, missing or failed), moving (1 if the robot moved: the
-//                  split of t_violation into t_violation_moving and t_intrusion_stopped)
+//                  split of t_violation into t_violation_moving and t_intrusion_stopped; by the
+//                  commanded speed), obs_age (the age of the newest observation of the person the
+//                  controller has, Scenario::sensing; 0 without latency or dropped frames) [s]
 //   summary.json   safety.md 7: every SafetySummary field (safety_metrics.h) at the top level
 //                  (d_min, t_violation = t_violation_moving + t_intrusion_stopped, t_unsafe,
 //                  n_unsafe, hindsight_margin_min, contact energy, collisions, stops by cause,

@@ -62,6 +62,10 @@ struct SensedState {
   /// what contacts do to it [m/s]
   std::vector<CapsuleVelocity> commanded_velocity;
   std::vector<ContactSample> contacts;  ///< robot-human contacts (MuJoCo, dist <= 0)
+  /// What the controller observes of the person: `human` at the newest observed keyframe
+  /// (Scenario::sensing), and that observation's age [s]; `human` and 0 without sensing effects.
+  std::vector<Capsule> observed_human;
+  double observation_age = 0.0;
 };
 
 /// The forecast in use.
@@ -109,6 +113,9 @@ struct RunState {
   int num_frames = 0;                      ///< video frames to render
   std::vector<std::string> capsule_names;  ///< PandaCapsules() names
   NominalTask nominal;
+  /// Per replay keyframe, the newest keyframe observed by then (Scenario::sensing: latency and
+  /// dropped frames); keyframe k itself without sensing effects.
+  std::vector<int> observed_keyframe;
 
   // ---- The current step.
   int step = 0;

@@ -51,6 +51,9 @@
 //     root_model: auto                # auto | learned | constant_velocity (root_motion.h)
 //     root_acceleration_sd: 0.5       # [m/s^2] its unmodelled acceleration, [0, 10]
 //     calibration: []                 # c_k >= 1 on kappa sigma: [] (1), [c] or 50 values
+//   sensing:                          # optional section: what the predictor and controller see
+//     latency: 0.0                    # [s] age of the newest observation, multiple of 0.04
+//     dropout: 0.0                    # probability a 25 Hz observation is lost (held), [0, 0.9]
 //   vary:                             # optional section: draws from the seed (each optional)
 //     clips:                          # replace data.subject/action/subaction, one drawn
 //       - {subject: S9, action: walking, subaction: 1}
@@ -140,6 +143,16 @@ struct PredictorOptions {
   std::vector<double> calibration;
 };
 
+/// What the predictor and the controller observe of the person (never the ground truth the
+/// metrics use), at the replay's 25 Hz.
+struct SensingOptions {
+  double latency = 0.0;  ///< the newest observation is this old [s], a multiple of 0.04, [0, 1]
+  /// Probability that a 25 Hz observation is lost, [0, 0.9]: the last one received is held and
+  /// its age grows (drawn from the seed; the first frame always arrives).
+  double dropout = 0.0;
+  bool empty() const { return latency == 0.0 && dropout == 0.0; }
+};
+
 /// A closed interval [lo, hi] to draw from uniformly (lo == hi: that value).
 struct DrawRange {
   double lo = 0.0, hi = 0.0;
@@ -171,6 +184,7 @@ struct Scenario {
   RecordingOptions recording;
   PredictorOptions predictor;
   ScenarioVariations vary;  ///< empty once drawn (DrawScenarioVariations)
+  SensingOptions sensing;
 };
 
 /// Reads and validates a scenario file. With a non-empty data_root, also checks that the

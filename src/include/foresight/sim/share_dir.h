@@ -1,0 +1,19 @@
+// Where Foresight's shipped files are (the trained models, the plot scripts, the scenarios): in
+// the source tree the build came from, else in the install prefix of the running program.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace foresight::sim {
+
+/// The folder `name` ("models", "scripts", "scenarios") of the shipped files:
+///   1. <source tree>/<name>, if it exists (the build tree; unless $FORESIGHT_IGNORE_SOURCE_TREE
+///      is 1, which the install test sets to check the next rule);
+///   2. <dir of the running executable>/../share/foresight/<name>, if it exists (an installed
+///      tree: `cmake --install build --prefix P` puts the program in P/bin, the files in
+///      P/share/foresight);
+///   3. else <source tree>/<name> all the same, so that messages name where it was expected.
+std::filesystem::path FindShareDir(const std::string& name);
+
+}  // namespace foresight::sim
