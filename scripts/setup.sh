@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg python3 python3-matplotlib
   chromium  # headless, for the test that opens report.html as a person would (issue 14)
+  slurm-wlm munge  # the one-node cluster of the sweep's Slurm test (issue 11)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -56,3 +56,13 @@ add_test(NAME install_package
                  ${CMAKE_SOURCE_DIR} ${FORESIGHT_SHARED_DIR}/data/h3.6m
                  ${CMAKE_BINARY_DIR}/test_scratch/install ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
 set_tests_properties(install_package PROPERTIES LABELS "install;no_sanitizer" TIMEOUT 300)
+
+# The Slurm route of `foresight sweep`: a one-node cluster on localhost, a 4-run array submitted
+# with sbatch and collected (tests/slurm/slurm_test.sh; skipped with a message, exit 77, where the
+# daemons cannot start). no_sanitizer: it checks the job list and the scheduler, not our memory.
+add_test(NAME slurm_sweep
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh ${CMAKE_BINARY_DIR}/foresight
+                 ${CMAKE_SOURCE_DIR} ${FORESIGHT_SHARED_DIR}/data/h3.6m
+                 ${CMAKE_BINARY_DIR}/test_scratch/slurm)
+set_tests_properties(slurm_sweep PROPERTIES LABELS "slurm;no_sanitizer" TIMEOUT 300
+                                            SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
