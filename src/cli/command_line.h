@@ -17,7 +17,7 @@ inline std::string CommandLineOf(const CLI::App& cmd) {
     const bool positional = opt->get_name().rfind('-', 0) != 0;
     if (!positional) line << " " << opt->get_name();
     for (const auto& r : opt->results()) {
-      if (positional || opt->get_type_size() != 0) line << " " << r;
+      if (positional || opt->get_items_expected_max() != 0) line << " " << r;
     }
   }
   return line.str();

@@ -21,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string Escape(std::string_view s) {
+std::string EscapeText(std::string_view s) {
   std::string out;
   out.reserve(s.size());
   for (char c : s) {
@@ -48,7 +48,7 @@ std::string Escape(std::string_view s) {
   return out;
 }
 
-std::string Base64(std::string_view bytes) {
+std::string EncodeBase64(std::string_view bytes) {
   static constexpr char kAlphabet[] =
       "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
@@ -96,7 +96,7 @@ bool IsNumeric(const json& v) {
 std::string FormatValue(const json& v) {
   if (v.is_null()) return "<span class=\"null\">null</span>";
   if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
-  if (v.is_string()) return Escape(v.get<std::string>());
+  if (v.is_string()) return EscapeText(v.get<std::string>());
   if (v.is_number()) return FormatNumber(v);
   if (v.is_array() && v.empty()) return "<span class=\"null\">none</span>";
   if (IsNumeric(v)) {
@@ -104,7 +104,7 @@ std::string FormatValue(const json& v) {
     for (const json& x : v) s += (s.empty() ? "" : ", ") + FormatNumber(x);
     return s;
   }
-  return "<code>" + Escape(v.dump()) + "</code>";
+  return "<code>" + EscapeText(v.dump()) + "</code>";
 }
 
 /// A table cell; numbers right-aligned so that a column of them reads by magnitude.
@@ -181,7 +181,7 @@ std::string UnitOf(std::string_view parent, std::string_view key) {
 std::string UnitCell(std::string_view parent, std::string_view key, const json& v) {
   // null stands for a number that does not exist (never reached, not judged): it has a unit too.
   const bool number_like = IsNumeric(v) || v.is_null();
-  return "<td class=\"unit\">" + (number_like ? Escape(UnitOf(parent, key)) : std::string()) +
+  return "<td class=\"unit\">" + (number_like ? EscapeText(UnitOf(parent, key)) : std::string()) +
          "</td>";
 }
 
@@ -193,7 +193,7 @@ void AppendRows(std::string* html, const json& object, const std::string& prefix
       AppendRows(html, value, prefix + key + ".", key);
       continue;
     }
-    *html += "<tr><th>" + Escape(prefix + key) + "</th>" + Cell(value) +
+    *html += "<tr><th>" + EscapeText(prefix + key) + "</th>" + Cell(value) +
              UnitCell(parent, key, value) + "</tr>\n";
   }
 }
@@ -220,7 +220,8 @@ std::string ListTable(const json& list) {
     for (const json& row : list) {
       if (row.is_object() && row.contains(key) && IsNumeric(row[key])) unit = UnitOf("", key);
     }
-    html += "<th>" + Escape(key) + (unit.empty() ? "" : " [" + Escape(unit) + "]") + "</th>";
+    html +=
+        "<th>" + EscapeText(key) + (unit.empty() ? "" : " [" + EscapeText(unit) + "]") + "</th>";
   }
   html += "</tr>\n";
   int n = 0;
@@ -244,14 +245,14 @@ std::string JoinedTable(const std::string& first_column,
       if (std::find(rows.begin(), rows.end(), key) == rows.end()) rows.push_back(key);
     }
   }
-  std::string html = "<table class=\"list\"><tr><th>" + Escape(first_column) + "</th>";
+  std::string html = "<table class=\"list\"><tr><th>" + EscapeText(first_column) + "</th>";
   for (const auto& [name, object] : columns) {
     if (object == nullptr || !object->is_object()) continue;
-    html += "<th>" + Escape(name) + " [" + Escape(UnitOf(name, "")) + "]</th>";
+    html += "<th>" + EscapeText(name) + " [" + EscapeText(UnitOf(name, "")) + "]</th>";
   }
   html += "</tr>\n";
   for (const std::string& row : rows) {
-    html += "<tr><th>" + Escape(row) + "</th>";
+    html += "<tr><th>" + EscapeText(row) + "</th>";
     for (const auto& [name, object] : columns) {
       if (object == nullptr || !object->is_object()) continue;
       html += object->contains(row) ? Cell((*object)[row]) : std::string("<td></td>");
@@ -297,7 +298,8 @@ std::string GroupTable(const json& summary, const Group& group, std::set<std::st
     used->insert(key);
     if (!summary.contains(key)) continue;
     const json& value = summary[key];
-    rows += "<tr><th>" + Escape(key) + "</th>" + Cell(value) + UnitCell("", key, value) + "</tr>\n";
+    rows +=
+        "<tr><th>" + EscapeText(key) + "</th>" + Cell(value) + UnitCell("", key, value) + "</tr>\n";
   }
   if (rows.empty()) return "";
   return "<div><h3>" + std::string(group.title) +
@@ -383,6 +385,18 @@ constexpr const char* kLoadCheckScript = R"(<script>
 
 }  // namespace
 
+std::string HtmlEscape(std::string_view s) { return EscapeText(s); }
+
+std::string Base64(std::string_view bytes) { return EncodeBase64(bytes); }
+
+std::string HtmlPageStart(const std::string& title) {
+  return "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>" +
+         EscapeText(title) + "</title>\n" + kStyle + "</head>\n<body>\n";
+}
+
+std::string HtmlPageEnd() { return std::string(kLoadCheckScript) + "</body>\n</html>\n"; }
+
 fs::path WriteRunReport(const fs::path& dir) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw InputError(dir, 0, "no such folder (expected a run folder)");
@@ -407,15 +421,11 @@ fs::path WriteRunReport(const fs::path& dir) {
   const std::string name = ScenarioName(scenario_yaml, dir);
   const bool complete = summary.value("complete", false);
 
-  std::string html =
-      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-      "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-      "<title>foresight run: " +
-      Escape(name) + "</title>\n" + kStyle + "</head>\n<body>\n";
-  html += "<h1>Run: " + Escape(name) + "</h1>\n<p class=\"sub\">controller <b>" +
-          Escape(summary.value("controller_mode", std::string("?"))) + "</b>, forecaster <b>" +
-          Escape(summary.value("forecaster", std::string("?"))) + "</b>, folder <code>" +
-          Escape(fs::absolute(dir).lexically_normal().string()) + "</code>" +
+  std::string html = HtmlPageStart("foresight run: " + name);
+  html += "<h1>Run: " + EscapeText(name) + "</h1>\n<p class=\"sub\">controller <b>" +
+          EscapeText(summary.value("controller_mode", std::string("?"))) + "</b>, forecaster <b>" +
+          EscapeText(summary.value("forecaster", std::string("?"))) + "</b>, folder <code>" +
+          EscapeText(fs::absolute(dir).lexically_normal().string()) + "</code>" +
           (complete ? ", <span class=\"complete\">complete</span>" : "") + "</p>\n";
   if (!complete) {
     std::string why = summary.contains("error") && summary["error"].is_string()
@@ -427,8 +437,8 @@ fs::path WriteRunReport(const fs::path& dir) {
     html +=
         "<div class=\"incomplete\" id=\"incomplete\">INCOMPLETE RUN: summary.json says "
         "\"complete\": false (" +
-        Escape(why) + "). Every number below covers only the simulated time up to " +
-        Escape(t_end) + ".</div>\n";
+        EscapeText(why) + "). Every number below covers only the simulated time up to " +
+        EscapeText(t_end) + ".</div>\n";
   }
 
   html += "<h2 id=\"timeline\">Timeline</h2>\n";
@@ -437,7 +447,7 @@ fs::path WriteRunReport(const fs::path& dir) {
     html +=
         "<img class=\"timeline\" alt=\"timeline of the run (timeline.png)\" src=\"data:image/"
         "png;base64," +
-        Base64(ReadFile(timeline)) + "\">\n";
+        EncodeBase64(ReadFile(timeline)) + "\">\n";
   } else {
     html +=
         "<p class=\"note\">no timeline.png in this folder (written by foresight run unless "
@@ -455,7 +465,7 @@ fs::path WriteRunReport(const fs::path& dir) {
       if (v.contains("error") && v["error"].is_string() && !v["error"].get<std::string>().empty())
         why += ": " + v["error"].get<std::string>();
     }
-    html += "<p class=\"note\">no video.mp4 in this folder: " + Escape(why) + "</p>\n";
+    html += "<p class=\"note\">no video.mp4 in this folder: " + EscapeText(why) + "</p>\n";
   }
   if (summary.contains("video") && summary["video"].is_object()) {
     html += KeyValueTable(summary["video"]);
@@ -516,12 +526,11 @@ fs::path WriteRunReport(const fs::path& dir) {
     html +=
         "<p class=\"sub\">scenario.yaml (the resolved scenario, every default filled "
         "in)</p>\n<pre>" +
-        Escape(scenario_yaml) + "</pre>\n";
+        EscapeText(scenario_yaml) + "</pre>\n";
   } else {
     html += "<p class=\"note\">no scenario.yaml in this folder</p>\n";
   }
-  html += kLoadCheckScript;
-  html += "</body>\n</html>\n";
+  html += HtmlPageEnd();
 
   const fs::path out = dir / "report.html";
   WriteFileAtomically(out, html);

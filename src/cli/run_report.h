@@ -9,8 +9,19 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
+#include <string_view>
 
 namespace foresight::cli {
+
+/// The pieces every page of ours shares (report.html, sweep.html).
+std::string HtmlEscape(std::string_view s);
+std::string Base64(std::string_view bytes);
+/// "<!DOCTYPE html> ... <body>" with the shared style sheet and title.
+std::string HtmlPageStart(const std::string& title);
+/// The inline load check the browser test reads (data-loaded, data-images, data-video), then
+/// "</body></html>".
+std::string HtmlPageEnd();
 
 /// Writes dir/report.html atomically from dir/summary.json (required), scenario.yaml,
 /// timeline.png and video.mp4 (each optional) and returns its path.

@@ -27,6 +27,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/sim/sweep.h"
 #include "plot_script.h"
+#include "sweep_report.h"
 
 extern char** environ;
 
@@ -175,8 +176,9 @@ int CollectAndReport(const std::vector<SweepJob>& jobs, const fs::path& dir,
     if (!p.written() && !o.quiet)
       std::printf("sweep: sweep.png not written: %s\n", p.reason.c_str());
   }
-  std::printf("sweep: %zu of %zu runs complete; wrote %s: sweep.csv, sweep.md%s\n", complete,
-              rows.size(), dir.c_str(), plot.c_str());
+  WriteSweepReport(dir);
+  std::printf("sweep: %zu of %zu runs complete; wrote %s: sweep.csv, sweep.md%s, sweep.html\n",
+              complete, rows.size(), dir.c_str(), plot.c_str());
   if (complete < rows.size()) {
     std::printf(
         "sweep: %zu runs not complete (listed in sweep.md); rerun the same command to "

@@ -123,5 +123,41 @@ TEST(ReportBrowserTest, ReportLoadsWithoutErrorsInChromium) {
   }
 }
 
+TEST(ReportBrowserTest, SweepPageLoadsWithoutErrorsInChromium) {
+  const std::string chromium = FindChromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (apt-get install chromium)";
+  const fs::path artifacts = testing::BinaryDir() / "test_artifacts/sweep_browser";
+  fs::remove_all(artifacts);
+  fs::create_directories(artifacts);
+  const fs::path out = artifacts / "sweep";
+  const auto sweep = RunForesight("sweep " + testing::SmokeScenario() +
+                                      " --controllers none,reactive --no-predictor --quiet" +
+                                      testing::DataFlag() + " --out " + Quote(out),
+                                  artifacts / "sweep.log");
+  ASSERT_EQ(sweep.exit_code, 0) << sweep.output;
+  ASSERT_TRUE(fs::exists(out / "sweep.html"));
+  const bool has_plot = fs::exists(out / "sweep.png");
+  const std::string html = ReadBytes(out / "sweep.html");
+  // One row per run, linking to the run's own report; no network.
+  EXPECT_NE(html.find("href=\"runs/smoke/none/seed1/report.html\""), std::string::npos);
+  EXPECT_NE(html.find("href=\"runs/smoke/reactive/seed1/report.html\""), std::string::npos);
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+
+  const PageResult page = OpenPage(chromium, out / "sweep.html", artifacts, "--dump-dom");
+  ASSERT_EQ(page.exit_code, 0) << page.log;
+  const std::string body = BodyTag(page.dom);
+  EXPECT_NE(body.find("data-loaded=\"ok\""), std::string::npos) << body;
+  EXPECT_NE(body.find(has_plot ? "data-images=\"1/1\"" : "data-images=\"0/0\""), std::string::npos)
+      << body;
+  EXPECT_EQ(ConsoleLines(page.log), "");
+  const fs::path screenshot = artifacts / "sweep_screenshot.png";
+  const PageResult shot =
+      OpenPage(chromium, out / "sweep.html", artifacts, "--screenshot=" + Quote(screenshot));
+  ASSERT_EQ(shot.exit_code, 0) << shot.log;
+  EXPECT_EQ(ReadBytes(screenshot).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  std::printf("screenshot: %s\n", screenshot.string().c_str());
+}
+
 }  // namespace
 }  // namespace foresight
