@@ -47,6 +47,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
 #include "foresight/sim/run_folder.h"
+#include "foresight/sim/sweep.h"
 #include "run_command.h"
 
 extern char** environ;
@@ -95,33 +96,10 @@ std::string DescribeProblems(const std::vector<std::pair<std::string, std::strin
   return same ? s + ": " + problems[0].second : s;
 }
 
-bool IsControllerName(std::string_view name) {
-  return std::any_of(std::begin(kControllerNames), std::end(kControllerNames),
-                     [&](const char* known) { return name == known; });
-}
-
-/// The --controllers list, checked. @throws InputError naming the problem
+/// The --controllers list (sim::ParseControllerList) with compare's count. @throws InputError
 std::vector<std::string> ParseControllers(const std::string& list) {
+  const std::vector<std::string> names = sim::ParseControllerList(list);
   const std::string flag = "--controllers '" + list + "'";
-  std::vector<std::string> names;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t end = list.find(',', begin);
-    std::string name = list.substr(begin, end == std::string::npos ? end : end - begin);
-    name.erase(0, name.find_first_not_of(' '));
-    name.erase(name.find_last_not_of(' ') + 1);
-    if (name.empty()) throw InputError(flag + ": an empty controller name");
-    if (!IsControllerName(name)) {
-      throw InputError(flag + ": unknown controller '" + name +
-                       "' (one of none, reactive, constant_velocity, gp, oracle)");
-    }
-    if (std::find(names.begin(), names.end(), name) != names.end()) {
-      throw InputError(flag + ": controller '" + name + "' is listed twice");
-    }
-    names.push_back(name);
-    if (end == std::string::npos) break;
-    begin = end + 1;
-  }
   const int n = static_cast<int>(names.size());
   if (n < kMinControllers || n > kMaxControllers) {
     throw InputError(flag + ": " + std::to_string(n) + " controller" + (n == 1 ? "" : "s") +

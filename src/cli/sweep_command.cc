@@ -166,7 +166,8 @@ bool RunJobs(const std::vector<SweepJob>& jobs, int parallel, const SweepCommand
 // sweep.csv, sweep.md and the plot from the job list; the exit status follows the runs.
 int CollectAndReport(const std::vector<SweepJob>& jobs, const fs::path& dir,
                      const SweepCommandOptions& o) {
-  const std::vector<sim::SweepRow> rows = sim::CollectSweep(jobs, dir, o.command_line);
+  const sim::SweepTables tables = sim::CollectSweep(jobs, dir, o.command_line);
+  const std::vector<sim::SweepRow>& rows = tables.rows;
   std::size_t complete = 0;
   for (const auto& r : rows) complete += r.state == sim::RunFolderState::kComplete ? 1 : 0;
   std::string plot = "";
@@ -176,7 +177,7 @@ int CollectAndReport(const std::vector<SweepJob>& jobs, const fs::path& dir,
     if (!p.written() && !o.quiet)
       std::printf("sweep: sweep.png not written: %s\n", p.reason.c_str());
   }
-  WriteSweepReport(dir);
+  WriteSweepReport(dir, tables);
   std::printf("sweep: %zu of %zu runs complete; wrote %s: sweep.csv, sweep.md%s, sweep.html\n",
               complete, rows.size(), dir.c_str(), plot.c_str());
   if (complete < rows.size()) {

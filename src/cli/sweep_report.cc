@@ -2,6 +2,9 @@
 #include "sweep_report.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -14,42 +17,6 @@ namespace foresight::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Required(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) {
-    throw InputError(path, 0, "missing: not the folder of a foresight sweep");
-  }
-  return ReadFile(path);
-}
-
-std::vector<std::string> SplitCsvLine(const std::string& line) {
-  std::vector<std::string> out;
-  std::string field;
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        field += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        field += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.push_back(field);
-      field.clear();
-    } else {
-      field += c;
-    }
-  }
-  out.push_back(field);
-  return out;
-}
 
 // Inline markdown of sweep.md: `code` and nothing else.
 std::string Inline(const std::string& text) {
@@ -123,11 +90,9 @@ std::string MarkdownToHtml(const std::string& md) {
 
 }  // namespace
 
-fs::path WriteSweepReport(const fs::path& dir) {
-  const std::string md = Required(dir / "sweep.md");
-  const std::string csv = Required(dir / "sweep.csv");
+fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
   std::string html = HtmlPageStart("foresight sweep: " + dir.filename().string());
-  html += MarkdownToHtml(md);
+  html += MarkdownToHtml(tables.markdown);
   html += "<h2 id=\"plot\">Safety against productivity</h2>\n";
   std::error_code ec;
   if (fs::is_regular_file(dir / "sweep.png", ec)) {
@@ -139,49 +104,32 @@ fs::path WriteSweepReport(const fs::path& dir) {
     html += "<p class=\"note\">no sweep.png (written when /usr/bin/python3 has matplotlib)</p>\n";
   }
   // One row per run, its report one click away.
-  std::istringstream rows(csv);
-  std::string line;
-  std::getline(rows, line);
-  const std::vector<std::string> header = SplitCsvLine(line);
-  auto column = [&](const std::string& name) {
-    for (std::size_t i = 0; i < header.size(); ++i) {
-      if (header[i] == name) return static_cast<int>(i);
-    }
-    return -1;
-  };
   const std::vector<std::string> shown = {"cycles",    "slowdown",           "d_min",
                                           "t_unsafe",  "t_violation_moving", "n_pstop",
                                           "n_contact", "n_contact_critical"};
+  const std::span<const std::string> columns = sim::SweepColumns();
+  std::vector<std::size_t> index;
+  for (const std::string& c : shown)
+    index.push_back(std::find(columns.begin(), columns.end(), c) - columns.begin());
   html +=
       "<h2 id=\"runs\">Runs</h2>\n<div class=\"scroll\"><table>\n<tr><th>scenario</th>"
       "<th>controller</th><th>seed</th><th>state</th>";
   for (const std::string& c : shown) html += "<th>" + HtmlEscape(c) + "</th>";
   html += "<th>report</th></tr>\n";
-  const int scenario = column("scenario"), controller = column("controller"), seed = column("seed"),
-            state = column("state");
-  if (scenario < 0 || controller < 0 || seed < 0 || state < 0) {
-    throw InputError(dir / "sweep.csv", 1, "not a sweep table (no scenario/controller/seed)");
-  }
-  long line_number = 1;
-  while (std::getline(rows, line)) {
-    ++line_number;
-    const std::vector<std::string> f = SplitCsvLine(line);
-    if (static_cast<int>(f.size()) <= std::max({scenario, controller, seed, state})) {
-      throw InputError(dir / "sweep.csv", line_number, "too few fields");
+  for (const sim::SweepRow& r : tables.rows) {
+    const std::string link = "runs/" + r.job.scenario + "/" + r.job.controller + "/seed" +
+                             std::to_string(r.job.seed) + "/report.html";
+    html += "<tr><td>" + HtmlEscape(r.job.scenario) + "</td><td>" + HtmlEscape(r.job.controller) +
+            "</td><td class=\"num\">" + std::to_string(r.job.seed) + "</td><td>" +
+            sim::RunFolderStateToString(r.state) + "</td>";
+    for (std::size_t i : index) {
+      char text[64] = "";
+      if (i < r.values.size() && std::isfinite(r.values[i]))
+        std::snprintf(text, sizeof(text), "%.6g", r.values[i]);
+      html += std::string("<td class=\"num\">") + text + "</td>";
     }
-    const std::string run =
-        "runs/" + f[scenario] + "/" + f[controller] + "/seed" + f[seed] + "/report.html";
-    html += "<tr><td>" + HtmlEscape(f[scenario]) + "</td><td>" + HtmlEscape(f[controller]) +
-            "</td><td class=\"num\">" + HtmlEscape(f[seed]) + "</td><td>" + HtmlEscape(f[state]) +
-            "</td>";
-    for (const std::string& c : shown) {
-      const int i = column(c);
-      html += "<td class=\"num\">" +
-              (i >= 0 && i < static_cast<int>(f.size()) ? HtmlEscape(f[i]) : std::string()) +
-              "</td>";
-    }
-    html += fs::is_regular_file(dir / run, ec)
-                ? "<td><a href=\"" + HtmlEscape(run) + "\">report</a></td></tr>\n"
+    html += fs::is_regular_file(dir / link, ec)
+                ? "<td><a href=\"" + HtmlEscape(link) + "\">report</a></td></tr>\n"
                 : "<td class=\"null\">-</td></tr>\n";
   }
   html += "</table></div>\n";

@@ -88,7 +88,9 @@ std::string ShellQuote(const std::string& s) {
   return out + "'";
 }
 
-std::string StateName(RunFolderState s) {
+}  // namespace
+
+std::string RunFolderStateToString(RunFolderState s) {
   switch (s) {
     case RunFolderState::kComplete:
       return "complete";
@@ -101,6 +103,8 @@ std::string StateName(RunFolderState s) {
   }
   return "?";
 }
+
+namespace {
 
 std::string CsvField(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -160,22 +164,27 @@ std::vector<fs::path> ExpandScenarioArguments(std::span<const std::string> args)
 }
 
 std::vector<std::string> ParseControllerList(const std::string& list) {
+  const std::string flag = "--controllers '" + list + "'";
   std::vector<std::string> out;
-  std::stringstream in(list);
-  std::string name;
-  while (std::getline(in, name, ',')) {
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t end = list.find(',', begin);
+    std::string name = list.substr(begin, end == std::string::npos ? end : end - begin);
+    name.erase(0, name.find_first_not_of(' '));
+    name.erase(name.find_last_not_of(' ') + 1);
+    if (name.empty()) throw InputError(flag + ": an empty controller name");
     ControllerMode mode;
     if (!StringToControllerMode(name, &mode)) {
-      throw InputError("--controllers: '" + name +
-                       "' is not a controller mode (none, reactive, constant_velocity, gp, "
-                       "oracle)");
+      throw InputError(flag + ": unknown controller '" + name +
+                       "' (one of none, reactive, constant_velocity, gp, oracle)");
     }
     if (std::find(out.begin(), out.end(), name) != out.end()) {
-      throw InputError("--controllers: '" + name + "' is listed twice");
+      throw InputError(flag + ": controller '" + name + "' is listed twice");
     }
     out.push_back(name);
+    if (end == std::string::npos) break;
+    begin = end + 1;
   }
-  if (out.empty()) throw InputError("--controllers: no controller given");
   return out;
 }
 
@@ -373,7 +382,7 @@ std::string FormatSweepCsv(std::span<const SweepRow> rows) {
   out += ",problem\n";
   for (const SweepRow& r : rows) {
     out += CsvField(r.job.scenario) + "," + r.job.controller + "," + std::to_string(r.job.seed) +
-           "," + StateName(r.state);
+           "," + RunFolderStateToString(r.state);
     for (double v : r.values) {
       char text[64];
       if (std::isfinite(v)) {
@@ -512,21 +521,22 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
           "problem |\n|---|---|---|---|---|\n";
     for (const SweepRow* r : failed) {
       md << "| " << r->job.scenario << " | " << r->job.controller << " | " << r->job.seed << " | "
-         << StateName(r->state) << " | " << r->problem << " (" << r->job.out_dir.string()
-         << ") |\n";
+         << RunFolderStateToString(r->state) << " | " << r->problem << " ("
+         << r->job.out_dir.string() << ") |\n";
     }
   }
   return md.str();
 }
 
-std::vector<SweepRow> CollectSweep(std::span<const SweepJob> jobs, const fs::path& dir,
-                                   const std::string& command) {
-  std::vector<SweepRow> rows;
-  rows.reserve(jobs.size());
-  for (const SweepJob& job : jobs) rows.push_back(CollectSweepRow(job));
-  WriteFileAtomically(dir / "sweep.csv", FormatSweepCsv(rows));
-  WriteFileAtomically(dir / "sweep.md", FormatSweepMarkdown(rows, command));
-  return rows;
+SweepTables CollectSweep(std::span<const SweepJob> jobs, const fs::path& dir,
+                         const std::string& command) {
+  SweepTables out;
+  out.rows.reserve(jobs.size());
+  for (const SweepJob& job : jobs) out.rows.push_back(CollectSweepRow(job));
+  out.markdown = FormatSweepMarkdown(out.rows, command);
+  WriteFileAtomically(dir / "sweep.csv", FormatSweepCsv(out.rows));
+  WriteFileAtomically(dir / "sweep.md", out.markdown);
+  return out;
 }
 
 }  // namespace foresight::sim

@@ -86,7 +86,7 @@ TEST(SweepCommandTest, RunsResumesAndRedoesABrokenRun) {
       "sweep " + scenarios + " --controllers reactive,slow --out '" + out.string() + "'",
       scratch / "bad.log");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_THAT(bad.output, HasSubstr("'slow' is not a controller mode"));
+  EXPECT_THAT(bad.output, HasSubstr("unknown controller 'slow'"));
 }
 
 TEST(SweepCommandTest, EmittedJobsRunByHandAndCollect) {

@@ -91,9 +91,9 @@ TEST(SweepTest, JobsScenariosAndControllers) {
 
   EXPECT_EQ(ParseControllerList("reactive,gp"), (std::vector<std::string>{"reactive", "gp"}));
   EXPECT_THAT([] { ParseControllerList("reactive,fast"); },
-              ThrowsMessage<InputError>(HasSubstr("'fast' is not a controller mode")));
+              ThrowsMessage<InputError>(HasSubstr("unknown controller 'fast'")));
   EXPECT_THAT([] { ParseControllerList("gp,gp"); },
-              ThrowsMessage<InputError>(HasSubstr("'gp' is listed twice")));
+              ThrowsMessage<InputError>(HasSubstr("controller 'gp' is listed twice")));
 
   const std::vector<std::string> controllers = {"reactive", "gp"};
   const fs::path out = scratch / "sweep";

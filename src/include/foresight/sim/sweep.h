@@ -32,8 +32,9 @@ struct SweepJob {
 ///   two files share a stem
 std::vector<std::filesystem::path> ExpandScenarioArguments(std::span<const std::string> args);
 
-/// "none,reactive" -> {"none", "reactive"}; every name one of the five modes, no repeats.
-/// @throws InputError naming the bad entry
+/// "none, reactive" -> {"none", "reactive"}: the --controllers flag of sweep and compare; every
+/// name (spaces trimmed) one of the five modes, none empty, no repeats.
+/// @throws InputError quoting the flag and naming the bad entry
 std::vector<std::string> ParseControllerList(const std::string& list);
 
 /// Scenario-major, then controller, then seed 1..num_seeds.
@@ -58,6 +59,8 @@ enum class RunFolderState {
   kBroken,      ///< summary.json is unreadable or malformed
   kMissing,     ///< no summary.json
 };
+/// "complete", "incomplete", "broken", "missing" (sweep.csv's state column).
+std::string RunFolderStateToString(RunFolderState state);
 /// The state of a run folder; *why says what is wrong for the last two.
 RunFolderState ReadRunFolderState(const std::filesystem::path& dir, std::string* why = nullptr);
 
@@ -89,9 +92,13 @@ std::string FormatSweepCsv(std::span<const SweepRow> rows);
 /// did worse than another mode on the same scenario and seed; the runs that are not complete.
 std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::string& command);
 
+/// Every job's row and sweep.md's text, as CollectSweep wrote them.
+struct SweepTables {
+  std::vector<SweepRow> rows;
+  std::string markdown;
+};
 /// Collects every job's row and writes DIR/sweep.csv and DIR/sweep.md atomically.
-/// @returns the rows
-std::vector<SweepRow> CollectSweep(std::span<const SweepJob> jobs, const std::filesystem::path& dir,
-                                   const std::string& command);
+SweepTables CollectSweep(std::span<const SweepJob> jobs, const std::filesystem::path& dir,
+                         const std::string& command);
 
 }  // namespace foresight::sim
