@@ -108,50 +108,9 @@ std::vector<std::string> ParseControllers(const std::string& list) {
   return names;
 }
 
-bool AllDigits(std::string_view s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
-}
-
-/// compare.* outputs and their temporary files: <name>.tmp.<pid> (WriteFileAtomically) and
-/// compare.mp4.tmp.<pid>.mp4 (the video below).
-bool IsCompareOutputName(const std::string& name) {
-  for (const char* output : kCompareOutputs) {
-    const std::string o = output;
-    if (name == o) return true;
-    const std::string tmp = o + ".tmp.";
-    if (name.size() <= tmp.size() || name.compare(0, tmp.size(), tmp) != 0) continue;
-    std::string_view rest = std::string_view(name).substr(tmp.size());
-    if (AllDigits(rest)) return true;
-    if (o == "compare.mp4" && rest.size() > 4 && rest.substr(rest.size() - 4) == ".mp4" &&
-        AllDigits(rest.substr(0, rest.size() - 4))) {
-      return true;
-    }
-  }
-  return false;
-}
-
 /// Call with DIR's lock held. @throws InputError naming a file that cannot be removed
 std::vector<std::string> RemovePreviousCompareOutputs(const fs::path& dir) {
-  std::vector<std::string> removed;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    std::error_code type_ec;
-    if (!IsCompareOutputName(name) ||
-        entry.symlink_status(type_ec).type() == fs::file_type::directory) {
-      continue;
-    }
-    std::error_code remove_ec;
-    fs::remove(entry.path(), remove_ec);
-    if (remove_ec) {
-      throw InputError(entry.path(), 0,
-                       "cannot remove a previous comparison's output: " + remove_ec.message());
-    }
-    removed.push_back(name);
-  }
-  if (ec) throw InputError(dir, 0, "cannot list the folder: " + ec.message());
-  std::sort(removed.begin(), removed.end());
-  return removed;
+  return sim::RemovePreviousOutputs(dir, kCompareOutputs, "a previous comparison's output");
 }
 
 /// The exit status and the combined stdout and stderr of a program run to its end.

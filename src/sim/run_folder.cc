@@ -50,8 +50,8 @@ bool IsAlive(long pid) { return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno
 
 }  // namespace
 
-bool IsRunOutputName(const std::string& name) {
-  for (const char* output : kRunOutputNames) {
+bool IsOutputName(const std::string& name, std::span<const char* const> outputs) {
+  for (const char* output : outputs) {
     const std::string_view o(output);
     if (name == o) return true;
     // <output>.tmp.<pid> (WriteFileAtomically)
@@ -59,8 +59,8 @@ bool IsRunOutputName(const std::string& name) {
     if (name.size() > tmp.size() && name.compare(0, tmp.size(), tmp) == 0) {
       std::string_view rest = std::string_view(name).substr(tmp.size());
       if (AllDigits(rest)) return true;
-      // video.mp4.tmp.<pid>.mp4 (VideoEncoder)
-      if (o == "video.mp4" && rest.size() > 4 && rest.substr(rest.size() - 4) == ".mp4" &&
+      // <output>.tmp.<pid>.mp4 (the video encoders keep the extension for ffmpeg)
+      if (o.ends_with(".mp4") && rest.size() > 4 && rest.substr(rest.size() - 4) == ".mp4" &&
           AllDigits(rest.substr(0, rest.size() - 4))) {
         return true;
       }
@@ -68,6 +68,8 @@ bool IsRunOutputName(const std::string& name) {
   }
   return false;
 }
+
+bool IsRunOutputName(const std::string& name) { return IsOutputName(name, kRunOutputNames); }
 
 RunFolderLock::RunFolderLock(const std::filesystem::path& dir)
     : dir_(dir), lock_path_(dir / kRunLockName) {
@@ -155,18 +157,23 @@ void RunFolderLock::Release() noexcept {
 }
 
 std::vector<std::string> RemovePreviousRunOutputs(const std::filesystem::path& dir) {
+  return RemovePreviousOutputs(dir, kRunOutputNames, "a previous run's output");
+}
+
+std::vector<std::string> RemovePreviousOutputs(const std::filesystem::path& dir,
+                                               std::span<const char* const> outputs,
+                                               const std::string& owner) {
   std::vector<std::string> removed;
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
-    if (!IsRunOutputName(name)) continue;
+    if (!IsOutputName(name, outputs)) continue;
     std::error_code type_ec;
     if (entry.symlink_status(type_ec).type() == std::filesystem::file_type::directory) continue;
     std::error_code remove_ec;
     std::filesystem::remove(entry.path(), remove_ec);
     if (remove_ec) {
-      throw InputError(entry.path(), 0,
-                       "cannot remove a previous run's output: " + remove_ec.message());
+      throw InputError(entry.path(), 0, "cannot remove " + owner + ": " + remove_ec.message());
     }
     removed.push_back(name);
   }

@@ -15,6 +15,7 @@
 #include <array>
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,7 +27,10 @@ inline constexpr std::array<const char*, 6> kRunOutputNames = {
 /// The lock file's name inside a run folder.
 inline constexpr const char* kRunLockName = ".foresight.lock";
 
-/// True if name is a known output (kRunOutputNames) or one of their writers' temporary files.
+/// True if name is one of `outputs` or one of their writers' temporary files: <output>.tmp.<pid>
+/// (WriteFileAtomically) and, for an .mp4 output, <output>.tmp.<pid>.mp4 (the encoders).
+bool IsOutputName(const std::string& name, std::span<const char* const> outputs);
+/// IsOutputName for a run's outputs (kRunOutputNames).
 bool IsRunOutputName(const std::string& name);
 
 /// Holds a run folder's lock from construction to destruction (or Release()). Move-only.
@@ -62,5 +66,10 @@ class RunFolderLock {
 /// names, sorted. Other files and every sub-folder are left alone. Call with the folder's lock
 /// held. @throws InputError naming a file that cannot be removed.
 std::vector<std::string> RemovePreviousRunOutputs(const std::filesystem::path& dir);
+/// The same for any set of outputs (`foresight compare`'s); `owner` names them in the error
+/// ("a previous run's output").
+std::vector<std::string> RemovePreviousOutputs(const std::filesystem::path& dir,
+                                               std::span<const char* const> outputs,
+                                               const std::string& owner);
 
 }  // namespace foresight::sim
