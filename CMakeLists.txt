@@ -14,6 +14,11 @@ option(FORESIGHT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FORESIGHT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra)
+# Position-independent code, so that the static libraries link into shared objects (the Python
+# module in python/, a consumer's plugin). Without semantic interposition, which nothing here
+# relies on, the compiler still inlines and optimises across functions as in the default PIE code.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-fno-semantic-interposition)
 
 # AVX2 + FMA roughly halve GP training time. Enabled only when this machine runs such code (the
 # build machine is the machine that runs it, as in CI); it must be global, never per target,
@@ -39,6 +44,16 @@ if(FORESIGHT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The libFuzzer harnesses (fuzz/, scripts/fuzz.sh; clang only): coverage instrumentation and the
+# sanitizers in every library, each harness adds libFuzzer's main; -O1 -g1 keeps builds short
+# (and at -O1 clang cannot vectorise the `omp simd` loops, which it would warn about).
+option(FORESIGHT_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; scripts/fuzz.sh)" OFF)
+if(FORESIGHT_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -O1 -g1 -Wno-pass-failed
+                      "SHELL:-include ${CMAKE_SOURCE_DIR}/fuzz/source_location_compat.h")
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(ZLIB REQUIRED)
@@ -54,6 +69,8 @@ set(FORESIGHT_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared/
 include(GNUInstallDirs)
 add_subdirectory(predictor)
 add_subdirectory(src)
+# The `foresight` Python module (pybind11), when pybind11 and Python 3 are found.
+add_subdirectory(python)
 # cmake --install build --prefix P: the program, libraries, headers, shipped files and the CMake
 # package (find_package(Foresight) -> Foresight::predictor, Foresight::sim).
 include(cmake/ForesightInstall.cmake)
@@ -62,6 +79,9 @@ if(FORESIGHT_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(FORESIGHT_BUILD_TESTS OR FORESIGHT_FUZZ)
+  add_subdirectory(fuzz)  # the harnesses (FORESIGHT_FUZZ), else their replay as ctests
 endif()
 if(FORESIGHT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

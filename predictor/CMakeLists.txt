@@ -33,7 +33,8 @@ foresight_component(metrics foresight_motion OpenMP::OpenMP_CXX)
 foresight_component(gp foresight_motion OpenMP::OpenMP_CXX)
 target_link_libraries(foresight_gp PRIVATE ZLIB::ZLIB)
 foresight_component(forecast foresight_gp foresight_motion)
-target_link_libraries(foresight_forecast PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+# nlohmann_json is PUBLIC: model_info.h returns a JSON object.
+target_link_libraries(foresight_forecast PRIVATE ZLIB::ZLIB PUBLIC nlohmann_json::nlohmann_json)
 foresight_component(eval foresight_forecast foresight_metrics OpenMP::OpenMP_CXX)
 
 add_library(foresight_predictor INTERFACE)

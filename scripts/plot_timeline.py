@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """The timeline of one `foresight run`: RUN_DIR/log.csv and RUN_DIR/summary.json into
-RUN_DIR/timeline.png (written atomically), four panels over the run's time:
+RUN_DIR/timeline.png (written atomically), four or five panels over the run's time:
 
   (a) separation d and ISO's protective separation S_p, the steps with d < S_p shaded (red while
       the robot moves, orange while it is stopped: summary.json's t_violation_moving and
@@ -9,8 +9,12 @@ RUN_DIR/timeline.png (written atomically), four panels over the run's time:
   (c) the controller state as coloured bands, the protective stops (trigger, cause, resume), the
       reroute attempts and the contacts
   (d) the forecast: pred_d_min (the robot's distance to the predicted regions over the horizon)
-      and the steps on the reactive fallback; coverage, region radius and MPJPE at 0.4 / 1 / 2 s
-      exist per run only (summary.json), so they are a table in the panel, not a series
+      and the steps on the reactive fallback, with the whole run's coverage, region radius and
+      MPJPE at 0.4 / 1 / 2 s (summary.json) as a table
+  (e) with RUN_DIR/predictions.csv (runs with a forecaster): per forecast update, at the time it
+      was made, the fraction of the joints its 0.4 / 1 / 2 s regions covered (mean over the last
+      second of updates) and those regions' mean radius: where the forecast missed, and how wide
+      it was when the robot acted on it
 
 Uses only python3 and Debian's python3-matplotlib. Exit code 2 on a missing or malformed input.
 
@@ -175,11 +179,56 @@ def plot_prediction(ax, t, cols, dt, summary):
     title = f"forecast: {p.get('forecaster', summary.get('forecaster', 'none'))}"
     if latency:
         title += f", latency {fmt(latency.get('mean'))} ms mean, {fmt(latency.get('max'))} ms max"
-    title += " (coverage, radius, MPJPE: whole-run values from summary.json)"
+    title += " (table: whole-run values from summary.json)"
     if not have and not horizons:
         ax.text(0.5, 0.5, "no forecast in this run", transform=ax.transAxes, ha="center",
                 va="center", color="0.4")
     label(ax, "time [s]", "distance [m]", title, **OUTSIDE)
+
+
+def read_predictions(path):
+    """predictions.csv's columns (read_log's format), or None if the run wrote none."""
+    if not os.path.exists(path):
+        return None
+    return read_log(path)
+
+
+def rolling_mean(values, n):
+    """The mean of each value and the n - 1 before it that are numbers (NaN if none)."""
+    out = []
+    for i in range(len(values)):
+        window = [v for v in values[max(0, i - n + 1):i + 1] if v == v]
+        out.append(sum(window) / len(window) if window else float("nan"))
+    return out
+
+
+def plot_forecast_quality(ax, preds, summary):
+    t = numbers(preds["t"])
+    period = t[1] - t[0] if len(t) > 1 else 0.04
+    n = max(1, round(1.0 / period))  # one second of updates
+    kappa = summary.get("prediction", {}).get("kappa")
+    radius_ax = ax.twinx()
+    horizons = sorted({c.split("_", 1)[1] for c in preds if c.startswith("coverage_")}, key=float)
+    for k, h in enumerate(horizons):
+        color = f"C{k}"
+        ax.plot(t, rolling_mean(numbers(preds["coverage_" + h]), n), color=color, lw=1.3,
+                label=f"coverage at {float(h):.1f} s")
+        radius_ax.plot(t, numbers(preds["radius_" + h]), color=color, lw=0.9, ls="--",
+                       label=f"radius at {float(h):.1f} s")
+    ax.axhline(0.95, color="k", lw=0.6, ls=":", label="0.95")
+    ax.set_ylim(-0.02, 1.05)
+    radius_ax.set_ylabel("region radius [m] (dashed)", fontsize=8)
+    radius_ax.set_ylim(bottom=0.0)
+    handles, labels = ax.get_legend_handles_labels()
+    more_handles, more_labels = radius_ax.get_legend_handles_labels()
+    ax.legend(handles + more_handles, labels + more_labels, fontsize=7, loc="upper left",
+              bbox_to_anchor=(1.06, 1.0), borderaxespad=0.0)
+    sphere = f"kappa = {kappa} sigma spheres" if kappa else "the regions"
+    ax.set_xlabel("time the forecast was made [s]")
+    ax.set_ylabel("coverage (1 s mean)")
+    ax.set_title(f"forecast per update: fraction of the 17 joints inside {sphere} at the "
+                 f"horizon, and the regions' mean radius (predictions.csv)", fontsize=9)
+    ax.grid(alpha=0.3)
 
 
 def scenario_name(run_dir):
@@ -222,13 +271,26 @@ def main(argv):
         return 2
     dt = t[1] - t[0] if len(t) > 1 else 0.01
 
-    fig, axes = plt.subplots(4, 1, figsize=(12.5, 9.5), sharex=True,
-                             gridspec_kw=dict(height_ratios=[3, 2, 1.4, 2]))
+    predictions_path = os.path.join(run_dir, "predictions.csv")
+    try:
+        preds = read_predictions(predictions_path)
+    except (OSError, ValueError) as e:
+        print(f"error: {predictions_path}: {e}", file=sys.stderr)
+        return 2
+    if preds is not None and not preds["t"]:
+        preds = None  # a run stopped before its first forecast
+
+    ratios = [3, 2, 1.4, 2] + ([2] if preds is not None else [])
+    fig, axes = plt.subplots(len(ratios), 1, figsize=(12.5, 9.5 + 2.2 * (len(ratios) - 4)),
+                             sharex=True, gridspec_kw=dict(height_ratios=ratios))
     plot_separation(axes[0], t, cols, dt, summary)
     plot_alpha(axes[1], t, cols)
     plot_state(axes[2], t, cols, dt, summary)
     plot_prediction(axes[3], t, cols, dt, summary)
-    axes[3].set_xlim(t[0], t[-1] + dt)
+    if preds is not None:
+        axes[3].set_xlabel("")  # the shared time axis is labelled once, at the bottom
+        plot_forecast_quality(axes[4], preds, summary)
+    axes[-1].set_xlim(t[0], t[-1] + dt)
     name = scenario_name(run_dir)
     status = "" if summary.get("complete", True) else "  INCOMPLETE: " + summary.get("error", "")
     fig.suptitle(f"{name}: controller {summary.get('controller_mode', '?')}, "

@@ -1,13 +1,21 @@
 #!/usr/bin/env bash
-# The test command: installs and builds (scripts/setup.sh), runs the whole GoogleTest suite with
-# ctest, then builds and runs it once more under AddressSanitizer + UndefinedBehaviorSanitizer in
-# build-asan/. Exits non-zero on any failure.
+# The test command: installs the test tools, builds everything (scripts/setup.sh builds the
+# program, then the rest here), runs the whole suite with ctest, then builds and runs it once
+# more under AddressSanitizer + UndefinedBehaviorSanitizer in build-asan/. Exits non-zero on any
+# failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc 2>/dev/null || echo 2)
 start=$(date +%s)
 
+# The test tools (the program's own packages come with setup.sh): headless Chromium for the page
+# tests (issue 14), a one-node Slurm cluster for the sweep's (issue 11), pybind11 and pytest for
+# the Python module (issue 13), clang's libFuzzer for the harnesses (issue 12).
+scripts/install_packages.sh test \
+  chromium slurm-wlm munge pybind11-dev python3-dev python3-pybind11 python3-pytest python3-numpy
 scripts/setup.sh
+echo "== build (tests, benchmarks, bindings) =="
+cmake --build build -j"$jobs"
 echo "== tests (Release, build/) =="
 ctest --test-dir build --output-on-failure -j"$jobs"
 

@@ -46,15 +46,24 @@ if(TARGET predictor_forecast_forecast_test)
   target_link_libraries(predictor_forecast_forecast_test PRIVATE ZLIB::ZLIB)
 endif()
 
+# The Python module (python/): pytest with the module's interpreter (tests/python/).
+set(_foresight_install_python "")
+if(TARGET foresight_python)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/python/python_tests.cmake)
+  set(_foresight_install_python ${FORESIGHT_PYTHON_EXECUTABLE} ${FORESIGHT_PYTHON_INSTALL_DIR})
+endif()
+
 # The CMake package: installs this build into a scratch prefix, builds and runs the consumer
-# project (tests/install/consumer) against it, and runs the installed program from elsewhere.
+# project (tests/install/consumer) against it, and runs the installed program from elsewhere
+# (and imports the installed Python module, when it is built).
 # no_sanitizer: the installed static libraries of an ASan build need -fsanitize=... on the
 # consumer's link line, which the package does not carry; the sanitizer build checks nothing
 # here that the cli tests do not.
 add_test(NAME install_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR}
                  ${CMAKE_SOURCE_DIR} ${FORESIGHT_SHARED_DIR}/data/h3.6m
-                 ${CMAKE_BINARY_DIR}/test_scratch/install ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
+                 ${CMAKE_BINARY_DIR}/test_scratch/install ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER}
+                 ${_foresight_install_python})
 set_tests_properties(install_package PROPERTIES LABELS "install;no_sanitizer" TIMEOUT 300)
 
 # The Slurm route of `foresight sweep`: a one-node cluster on localhost, a 4-run array submitted

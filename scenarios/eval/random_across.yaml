@@ -1,4 +1,5 @@
-# A randomised family: a person and clip of the test subjects across the table, drawn with the start frame and placement from the seed.
+# A randomised family: a person and clip of the test subjects across the table, drawn with the start frame, placement,
+# replay speed and mirroring from the seed.
 name: random_across
 seed: 1
 data:
@@ -44,3 +45,5 @@ vary:                         # a new person, clip, start and placement for ever
   position_x: [0.85, 1.3]
   position_y: [-0.4, 0.4]
   yaw_deg: [150, 210]
+  speed: [0.8, 1.2]            # the replay's pace (resampled)
+  mirror: 0.5                  # half the people mirrored left to right

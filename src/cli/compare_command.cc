@@ -20,8 +20,8 @@
 // are removed before the first run, so a failed video never leaves an old compare.mp4 beside a
 // new table. A run whose video failed (no ffmpeg) does not stop the others; the table is still
 // written, the side-by-side video is not, and the exit code is 1, as `foresight run` exits
-// without ffmpeg. Ctrl-C ends the current run cleanly (its folder complete: false) and the
-// comparison with exit code 130, writing no table.
+// without ffmpeg. Ctrl-C (or SIGTERM) ends the current run cleanly (its folder complete: false)
+// and the comparison with exit code 130 (143), writing no table.
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -49,6 +49,7 @@
 #include "foresight/sim/run_folder.h"
 #include "foresight/sim/sweep.h"
 #include "run_command.h"
+#include "stop_signals.h"
 
 extern char** environ;
 
@@ -229,7 +230,8 @@ CompareVideo PlanCompareVideo(int count, int width, int height, const std::strin
 /// Encodes dir/compare.mp4 from the runs' videos; false with *error on failure.
 bool WriteCompareVideo(const fs::path& dir, const std::vector<std::string>& controllers,
                        const CompareVideo& v, const std::string& ffmpeg, std::string* error) {
-  std::vector<std::string> args = {ffmpeg, "-nostdin", "-y", "-loglevel", "error"};
+  // -xerror: a failed trailer write (disk full) must fail, not leave a truncated compare.mp4.
+  std::vector<std::string> args = {ffmpeg, "-nostdin", "-xerror", "-y", "-loglevel", "error"};
   for (const std::string& c : controllers) {
     args.insert(args.end(), {"-i", (dir / c / "video.mp4").string()});
   }
@@ -399,7 +401,7 @@ void RunCompareCommand(const CompareOptions& options) {
       std::printf("compare: interrupted during run %d/%d %s; no comparison written\n", i + 1, n,
                   controllers[i].c_str());
       lock.Release();
-      std::exit(130);
+      std::exit(StopExitCode(outcome.stop_signal));
     }
     const sim::RunSummary& s = outcome.summary;
     if (!s.video_written) video_problems.push_back({controllers[i], s.video_error});

@@ -13,7 +13,7 @@
 #include "foresight/predictor/file_util.h"
 #include "foresight/predictor/forecast.h"
 #include "foresight/predictor/model_file.h"
-#include "plot_script.h"
+#include "foresight/sim/plot_script.h"
 #include "window_forecast.h"
 
 namespace foresight::cli {
@@ -44,7 +44,8 @@ std::string Join(const std::vector<std::string>& v) {
 // The plots are extras: metrics.json and report.md are the results, so a missing matplotlib or
 // a failing script is reported, never an error.
 void MakePlots(const std::filesystem::path& out) {
-  const PlotScriptResult plots = RunPlotScript("plot_eval.py", out, /*capture_output=*/false);
+  const sim::PlotScriptResult plots =
+      sim::RunPlotScript("plot_eval.py", out, /*capture_output=*/false);
   if (!plots.written()) {
     std::printf("plots: %s; metrics.json and report.md are written\n", plots.reason.c_str());
   }

@@ -2,13 +2,14 @@
 // [--model FILE | --no-predictor]`: validates the scenario, runs it headless with a progress
 // line, and writes video.mp4, log.csv, summary.json and the resolved scenario.yaml into DIR
 // (run.h), then from them timeline.png (scripts/plot_timeline.py; not with --no-plots, skipped
-// with one line without python3-matplotlib) and report.html (run_report.h). Neither of the two
+// with one line without python3-matplotlib) and report.html (sim/run_report.h). Neither of the two
 // fails the run: a failure is one line on stdout. --controller replaces controller.mode (none |
 // reactive | constant_velocity | gp | oracle). The scenario's predictor (default: the GP of
 // models/p1_6d.fsgp) is loaded before anything is written; --model replaces its model file,
 // --no-predictor sets predictor.forecaster to none (which only modes none and reactive consult: the
-// predictive modes bring their forecaster, run_forecast.h). Ctrl-C stops the run cleanly: the
-// outputs are still written, with "complete": false, and the exit code is 130. A video failure
+// predictive modes bring their forecaster, run_forecast.h). Ctrl-C (SIGINT) or SIGTERM stops the
+// run cleanly: the outputs are still written, with "complete": false, and the exit code is 130
+// (143 for SIGTERM). A video failure
 // exits with code 1 after the logs are written. The run owns DIR (run_folder.h): a DIR another
 // running `foresight run` holds is refused (exit 2, naming DIR and its PID), a stale lock of a
 // killed run is taken over with a warning, and a previous run's outputs are removed before
@@ -17,7 +18,6 @@
 #include "run_command.h"
 
 #include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -33,52 +33,31 @@
 #include "foresight/sim/controller.h"
 #include "foresight/sim/prediction.h"
 #include "foresight/sim/run_forecast.h"
-#include "plot_script.h"
-#include "run_report.h"
+#include "foresight/sim/run_report.h"
+#include "stop_signals.h"
 
 namespace foresight::cli {
 
 namespace {
 
 std::atomic<bool> g_stop_requested{false};
+std::atomic<int> g_stop_signal{0};
 
-void OnSigint(int) { g_stop_requested = true; }
+void OnStopSignal(int signal) {
+  g_stop_signal = signal;
+  g_stop_requested = true;
+}
 
-/// What the derived outputs came to, told after the run's own lines.
-struct DerivedOutputs {
-  bool timeline = false;
-  bool report = false;
-  std::vector<std::string> notes;  ///< one line each: a skipped or failed output
-
-  void Print() const {
-    for (const std::string& note : notes) std::printf("%s\n", note.c_str());
-  }
-};
-
-/// The timeline first: the report inlines it.
-void WriteDerivedOutputs(const std::filesystem::path& dir, bool plots, DerivedOutputs* derived) {
-  if (plots) {
-    const PlotScriptResult result = RunPlotScript("plot_timeline.py", dir, /*capture_output=*/true);
-    derived->timeline = result.written();
-    if (!result.written()) {
-      derived->notes.push_back(
-          std::string("timeline.png ") +
-          (result.status == PlotScriptResult::Status::kSkipped ? "skipped" : "failed") + ": " +
-          result.reason);
-    }
-  }
-  try {
-    WriteRunReport(dir);
-    derived->report = true;
-  } catch (const std::exception& e) {
-    derived->notes.push_back(std::string("report.html failed: ") + e.what());
-  }
+/// The derived outputs' notes (a skipped or failed timeline or report), told after the run's own
+/// lines.
+void PrintNotes(const sim::DerivedRunOutputs& derived) {
+  for (const std::string& note : derived.notes) std::printf("%s\n", note.c_str());
 }
 
 void RunRunCommand(const RunCommandOptions& options) {
   const RunOutcome outcome = RunPrepared(PrepareRun(options), options);
   const sim::RunSummary& summary = outcome.summary;
-  if (outcome.interrupted) std::exit(130);
+  if (outcome.interrupted) std::exit(StopExitCode(outcome.stop_signal));
   if (summary.video_requested && !summary.video_written) {
     throw std::runtime_error("video: " + summary.video_error);
   }
@@ -149,24 +128,19 @@ RunOutcome RunPrepared(const PreparedRun& prepared, const RunCommandOptions& opt
   run.no_video = options.no_video;
   run.progress = !options.quiet;
   run.stop_requested = &g_stop_requested;
-  DerivedOutputs derived;
-  run.after_outputs = [&](const sim::RunSummary&) {
-    WriteDerivedOutputs(options.out, !options.no_plots, &derived);
-  };
-  run.derived_outputs = {"report.html"};
-  if (!options.no_plots) run.derived_outputs.push_back("timeline.png");
+  sim::DerivedRunOutputs derived;
+  sim::AddDerivedRunOutputs(!options.no_plots, &run, &derived);
   g_stop_requested = false;
-  auto previous = std::signal(SIGINT, OnSigint);
+  g_stop_signal = 0;
   RunOutcome outcome;
   sim::RunSummary& summary = outcome.summary;
   try {
+    const ScopedStopSignals stop_signals(OnStopSignal);
     summary = sim::RunScenario(scenario, run);
   } catch (...) {
-    std::signal(SIGINT, previous);
-    derived.Print();
+    PrintNotes(derived);
     throw;
   }
-  std::signal(SIGINT, previous);
   std::printf("run %s: %s, %.2f s simulated in %.2f s (%.1fx real time)\n", scenario.name.c_str(),
               summary.complete ? "complete" : "INCOMPLETE", summary.t_end, summary.run_wall_time,
               summary.rtf);
@@ -191,14 +165,17 @@ RunOutcome RunPrepared(const PreparedRun& prepared, const RunCommandOptions& opt
     }
     std::printf("\n");
   }
-  derived.Print();
-  std::printf("  outputs in %s: log.csv, summary.json, scenario.yaml%s%s%s\n", options.out.c_str(),
+  PrintNotes(derived);
+  std::printf("  outputs in %s: log.csv,%s summary.json, scenario.yaml%s%s%s\n",
+              options.out.c_str(),
+              summary.forecaster != sim::ForecastSource::kNone ? " predictions.csv," : "",
               summary.video_written ? ", video.mp4" : "", derived.timeline ? ", timeline.png" : "",
               derived.report ? ", report.html" : "");
   std::fflush(stdout);  // before the next run's stderr lines
   outcome.timeline = derived.timeline;
   outcome.report = derived.report;
   outcome.interrupted = !summary.complete && g_stop_requested;
+  outcome.stop_signal = g_stop_signal;
   return outcome;
 }
 

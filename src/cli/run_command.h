@@ -51,7 +51,8 @@ struct RunOutcome {
   sim::RunSummary summary;
   bool timeline = false;     ///< timeline.png written
   bool report = false;       ///< report.html written
-  bool interrupted = false;  ///< stopped by Ctrl-C ("complete": false)
+  bool interrupted = false;  ///< stopped by SIGINT or SIGTERM ("complete": false)
+  int stop_signal = 0;       ///< the signal that stopped it (stop_signals.h)
 };
 
 /// Runs a prepared scenario into options.out as `foresight run` does (the controller and

@@ -25,8 +25,9 @@
 #include "command_line.h"
 #include "commands.h"
 #include "foresight/predictor/error.h"
+#include "foresight/sim/plot_script.h"
 #include "foresight/sim/sweep.h"
-#include "plot_script.h"
+#include "stop_signals.h"
 #include "sweep_report.h"
 
 extern char** environ;
@@ -53,8 +54,8 @@ struct SweepCommandOptions {
   std::string command_line;
 };
 
-std::atomic<bool> g_interrupted{false};
-void OnInterrupt(int) { g_interrupted = true; }
+std::atomic<int> g_interrupted{0};  // the stopping signal, 0 while none
+void OnInterrupt(int signal) { g_interrupted = signal; }
 
 fs::path OwnExecutable() {
   std::error_code ec;
@@ -172,7 +173,8 @@ int CollectAndReport(const std::vector<SweepJob>& jobs, const fs::path& dir,
   for (const auto& r : rows) complete += r.state == sim::RunFolderState::kComplete ? 1 : 0;
   std::string plot = "";
   if (!o.no_plots) {
-    const PlotScriptResult p = RunPlotScript("plot_sweep.py", dir, /*capture_output=*/true);
+    const sim::PlotScriptResult p =
+        sim::RunPlotScript("plot_sweep.py", dir, /*capture_output=*/true);
     plot = p.written() ? ", sweep.png" : "";
     if (!p.written() && !o.quiet)
       std::printf("sweep: sweep.png not written: %s\n", p.reason.c_str());
@@ -218,20 +220,15 @@ void RunSweepCommand(const SweepCommandOptions& o) {
   }
   const int parallel =
       o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  struct sigaction action {};
-  action.sa_handler = OnInterrupt;
-  sigemptyset(&action.sa_mask);
-  struct sigaction old_int {
-  }, old_term{};
-  sigaction(SIGINT, &action, &old_int);
-  sigaction(SIGTERM, &action, &old_term);
-  const bool finished = RunJobs(jobs, parallel, o);
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
+  bool finished = false;
+  {
+    const ScopedStopSignals stop_signals(OnInterrupt);
+    finished = RunJobs(jobs, parallel, o);
+  }
   const int rc = CollectAndReport(jobs, dir, o);
   if (!finished) {
     std::printf("sweep: interrupted; the tables hold the runs complete so far\n");
-    std::exit(130);
+    std::exit(StopExitCode(g_interrupted));
   }
   if (rc != 0) std::exit(rc);
 }

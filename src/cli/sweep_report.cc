@@ -11,7 +11,7 @@
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
-#include "run_report.h"
+#include "foresight/sim/run_report.h"
 
 namespace foresight::cli {
 namespace {
@@ -27,7 +27,7 @@ std::string Inline(const std::string& text) {
       out += code ? "</code>" : "<code>";
       code = !code;
     } else {
-      out += HtmlEscape(std::string(1, c));
+      out += sim::HtmlEscape(std::string(1, c));
     }
   }
   if (code) out += "</code>";
@@ -91,7 +91,7 @@ std::string MarkdownToHtml(const std::string& md) {
 }  // namespace
 
 fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
-  std::string html = HtmlPageStart("foresight sweep: " + dir.filename().string());
+  std::string html = sim::HtmlPageStart("foresight sweep: " + dir.filename().string());
   html += MarkdownToHtml(tables.markdown);
   html += "<h2 id=\"plot\">Safety against productivity</h2>\n";
   std::error_code ec;
@@ -99,7 +99,7 @@ fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
     html +=
         "<img class=\"timeline\" alt=\"safety against productivity per controller (sweep.png)\" "
         "src=\"data:image/png;base64," +
-        Base64(ReadFile(dir / "sweep.png")) + "\">\n";
+        sim::Base64(ReadFile(dir / "sweep.png")) + "\">\n";
   } else {
     html += "<p class=\"note\">no sweep.png (written when /usr/bin/python3 has matplotlib)</p>\n";
   }
@@ -114,14 +114,15 @@ fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
   html +=
       "<h2 id=\"runs\">Runs</h2>\n<div class=\"scroll\"><table>\n<tr><th>scenario</th>"
       "<th>controller</th><th>seed</th><th>state</th>";
-  for (const std::string& c : shown) html += "<th>" + HtmlEscape(c) + "</th>";
+  for (const std::string& c : shown) html += "<th>" + sim::HtmlEscape(c) + "</th>";
   html += "<th>report</th></tr>\n";
   for (const sim::SweepRow& r : tables.rows) {
     const std::string link = "runs/" + r.job.scenario + "/" + r.job.controller + "/seed" +
                              std::to_string(r.job.seed) + "/report.html";
-    html += "<tr><td>" + HtmlEscape(r.job.scenario) + "</td><td>" + HtmlEscape(r.job.controller) +
-            "</td><td class=\"num\">" + std::to_string(r.job.seed) + "</td><td>" +
-            sim::RunFolderStateToString(r.state) + "</td>";
+    html += "<tr><td>" + sim::HtmlEscape(r.job.scenario) + "</td><td>" +
+            sim::HtmlEscape(r.job.controller) + "</td><td class=\"num\">" +
+            std::to_string(r.job.seed) + "</td><td>" + sim::RunFolderStateToString(r.state) +
+            "</td>";
     for (std::size_t i : index) {
       char text[64] = "";
       if (i < r.values.size() && std::isfinite(r.values[i]))
@@ -129,11 +130,11 @@ fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
       html += std::string("<td class=\"num\">") + text + "</td>";
     }
     html += fs::is_regular_file(dir / link, ec)
-                ? "<td><a href=\"" + HtmlEscape(link) + "\">report</a></td></tr>\n"
+                ? "<td><a href=\"" + sim::HtmlEscape(link) + "\">report</a></td></tr>\n"
                 : "<td class=\"null\">-</td></tr>\n";
   }
   html += "</table></div>\n";
-  html += HtmlPageEnd();
+  html += sim::HtmlPageEnd();
   const fs::path out = dir / "sweep.html";
   WriteFileAtomically(out, html);
   return out;

@@ -1,7 +1,7 @@
 // sweep.html of a sweep folder (`foresight sweep`, beside sweep.csv and sweep.md): the tables of
 // sweep.md, the safety-productivity plot (sweep.png inlined), and one row per run linking to its
 // own report.html, from the tables the sweep has just collected (nothing read back). Self-contained
-// like report.html (run_report.h): no network, the same style and the same load check for the
+// like report.html (sim/run_report.h): no network, the same style and the same load check for the
 // browser test.
 #pragma once
 

@@ -2,12 +2,16 @@
 //
 //   foresight train --protocol p1 --out models/p1_6d.fsgp            # the paper's setting
 //   foresight train --subjects S1 --actions walking --epochs 2 --out /tmp/m.fsgp   # a slice
+//
+// Ctrl-C or SIGTERM stops training at once with exit code 130 / 143 and no file under --out.
 #include <omp.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <set>
 #include <sstream>
@@ -19,15 +23,30 @@
 #include "foresight/predictor/calibration.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/error.h"
+#include "foresight/predictor/file_util.h"
 #include "foresight/predictor/model_file.h"
 #include "foresight/predictor/root_forecast.h"
 #include "foresight/predictor/train.h"
 #include "foresight/predictor/training_data.h"
 #include "foresight/sim/prediction.h"
+#include "stop_signals.h"
 
 namespace foresight::cli {
 
 namespace {
+
+// The model's temporary file (file_util.h), for the signal handler: a fixed buffer, since the
+// handler may only make async-signal-safe calls.
+char g_model_temporary[4096] = "";
+
+// SIGINT / SIGTERM: training cannot resume halfway, so stop at once. The model is written only at
+// the end, through its temporary file, so removing that leaves nothing under the final name.
+void OnTrainStopSignal(int signal) {
+  if (g_model_temporary[0] != '\0') ::unlink(g_model_temporary);
+  static const char kMessage[] = "\ntrain: interrupted; no model file written\n";
+  [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, kMessage, sizeof kMessage - 1);
+  ::_exit(StopExitCode(signal));
+}
 
 struct TrainCommandOptions {
   std::string data;
@@ -298,6 +317,11 @@ void CalibrateOnHeldOutSubject(const TrainCommandOptions& o, const GpConfig& con
 
 void RunTrainCommand(const TrainCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
+  const std::string temporary = AtomicTemporaryPath(o.out).string();
+  if (temporary.size() < sizeof g_model_temporary) {
+    std::memcpy(g_model_temporary, temporary.c_str(), temporary.size() + 1);
+  }
+  const ScopedStopSignals stop_signals(OnTrainStopSignal);
   const Protocol protocol = StringToProtocol(o.protocol);
   const Representation rep = StringToRepresentation(o.representation);
   GpConfig config;

@@ -21,6 +21,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // Root poses used for the root's velocity (RootMotionOptions::velocity_window): 0.2 s at 25 Hz.
 constexpr int kRootVelocityWindow = 5;
 constexpr double kHorizons[] = {0.4, 1.0, 2.0};
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 }  // namespace
 
@@ -286,11 +287,18 @@ PredictionMetrics::PredictionMetrics(const PredictorOptions& options, std::strin
   joints_counted_.assign(n, 0);
 }
 
-void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& replay) {
+void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& replay, double t) {
   ++summary_.num_updates;
   latencies_ms_.push_back(update.latency_ms);
+  const size_t n = summary_.horizons.size();
+  UpdateRecord record{t,
+                      update.t_observed,
+                      update.latency_ms,
+                      std::vector<double>(n, kNaN),
+                      std::vector<double>(n, kNaN),
+                      std::vector<double>(n, kNaN)};
   const auto& joints = PartJoints();
-  for (size_t h = 0; h < summary_.horizons.size(); ++h) {
+  for (size_t h = 0; h < n; ++h) {
     HorizonMetrics& m = summary_.horizons[h];
     if (update.t_observed + m.horizon > duration_ + 1e-9) continue;
     if (m.step > update.occupancy_W.num_steps()) continue;
@@ -299,17 +307,59 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
     replay.CalcKeyframePose(truth_keyframe, &truth_);
     const Eigen::Matrix3Xd& mean = update.occupancy_W.mean_p_HJ[m.step];
     const Eigen::Matrix3Xd& sigma = update.occupancy_W.sigma_p_HJ[m.step];
+    double covered = 0.0, error_sum = 0.0;
     for (int j : joints) {
       const double error = (truth_.p_WJ.col(j) - mean.col(j)).norm();
-      error_sum_[h] += error;
-      covered_[h] += error <= summary_.kappa * sigma.col(j).maxCoeff() ? 1.0 : 0.0;
-      ++joints_counted_[h];
+      error_sum += error;
+      covered += error <= summary_.kappa * sigma.col(j).maxCoeff() ? 1.0 : 0.0;
     }
     double radius = 0.0;
     for (const Capsule& c : update.regions[m.step - 1]) radius += c.radius;
-    radius_sum_[h] += radius / static_cast<double>(update.regions[m.step - 1].size());
+    radius /= static_cast<double>(update.regions[m.step - 1].size());
+    covered_[h] += covered;
+    error_sum_[h] += error_sum;
+    joints_counted_[h] += static_cast<long>(joints.size());
+    radius_sum_[h] += radius;
     ++m.num_updates;
+    record.coverage[h] = covered / static_cast<double>(joints.size());
+    record.mpjpe[h] = error_sum / static_cast<double>(joints.size());
+    record.radius[h] = radius;
   }
+  records_.push_back(std::move(record));
+}
+
+std::string PredictionMetrics::FormatCsv() const {
+  std::string out = "t,t_observed,latency_ms";
+  for (const HorizonMetrics& m : summary_.horizons) {
+    char h[16];
+    std::snprintf(h, sizeof(h), "%.1f", m.horizon);
+    for (const char* name : {"coverage_", "mpjpe_", "radius_"}) out += std::string(",") + name + h;
+  }
+  out += "\n";
+  char field[32];
+  const auto add = [&](double v, const char* format) {
+    if (std::isfinite(v)) {
+      std::snprintf(field, sizeof(field), format, v);
+      out += field;
+    }
+  };
+  for (const UpdateRecord& r : records_) {
+    add(r.t, "%.3f");
+    out += ',';
+    add(r.t_observed, "%.3f");
+    out += ',';
+    add(r.latency_ms, "%.3f");
+    for (size_t h = 0; h < r.coverage.size(); ++h) {
+      out += ',';
+      add(r.coverage[h], "%.6g");
+      out += ',';
+      add(r.mpjpe[h], "%.6g");
+      out += ',';
+      add(r.radius[h], "%.6g");
+    }
+    out += '\n';
+  }
+  return out;
 }
 
 PredictionSummary PredictionMetrics::Summary() const {

@@ -47,10 +47,25 @@ nlohmann::json RerouteAttemptToJson(const RerouteAttempt& a) {
           {"t_finish_wait", FiniteOrNull(a.t_finish_wait)}};
 }
 
-void WriteOutputs(const std::filesystem::path& out_dir, const std::string& log_csv,
-                  const RunSummary& summary) {
-  WriteFileAtomically(out_dir / "log.csv", log_csv);
-  WriteFileAtomically(out_dir / "summary.json", summary.ToJson().dump(2) + "\n");
+// log.csv, predictions.csv (runs with a forecaster) and, last, summary.json: a folder with a
+// summary has the rest.
+void WriteOutputs(const RunState& state, const RunSummary& summary) {
+  const std::filesystem::path& out_dir = state.options.out_dir;
+  try {
+    WriteFileAtomically(out_dir / "log.csv", state.log_csv);
+    if (state.prediction_metrics != nullptr) {
+      WriteFileAtomically(out_dir / "predictions.csv", state.prediction_metrics->FormatCsv());
+    }
+    WriteFileAtomically(out_dir / "summary.json", summary.ToJson().dump(2) + "\n");
+  } catch (...) {
+    // Disk full or folder gone: a video or scenario.yaml without the summary that says what
+    // they are would pass for a run's, so the folder is left with none of this run's outputs.
+    try {
+      RemovePreviousRunOutputs(out_dir);
+    } catch (...) {
+    }
+    throw;
+  }
 }
 
 // The derived outputs are extras: failing them must neither fail the run nor hide the error
@@ -78,7 +93,7 @@ void OnMujocoFatal(const char* message) {
     RunSummary summary = Summarize(*g_running);
     summary.complete = false;
     summary.error = std::string("MuJoCo error: ") + message;
-    WriteOutputs(g_running->options.out_dir, g_running->log_csv, summary);
+    WriteOutputs(*g_running, summary);
   } catch (...) {
     // Exiting anyway; nothing more can be done.
   }
@@ -220,8 +235,12 @@ RunSummary RunScenario(const Scenario& given, const RunOptions& options) {
     RunSummary summary = Summarize(state);
     summary.complete = false;
     summary.error = e.what();
-    WriteOutputs(options.out_dir, state.log_csv, summary);
-    WriteDerivedOutputs(options, summary);
+    try {
+      WriteOutputs(state, summary);
+      WriteDerivedOutputs(options, summary);
+    } catch (const std::exception& write_error) {
+      std::fprintf(stderr, "error: %s\n", write_error.what());  // the run's own error follows
+    }
     throw;
   }
   if (options.progress) std::fprintf(stderr, "\n");
@@ -240,7 +259,7 @@ RunSummary RunScenario(const Scenario& given, const RunOptions& options) {
   summary.video_written = video_written;
   summary.run_wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
   summary.rtf = summary.t_end / std::max(summary.run_wall_time, 1e-9);
-  WriteOutputs(options.out_dir, state.log_csv, summary);
+  WriteOutputs(state, summary);
   WriteDerivedOutputs(options, summary);
   return summary;
 }

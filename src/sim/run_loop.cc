@@ -344,7 +344,8 @@ NominalTask CalcNominalTask(Trajectory trajectory, int num_steps, double dt) {
 RunState::RunState(const Scenario& scenario_in, const RunOptions& options_in)
     : scenario(scenario_in),
       options(options_in),
-      motion(ReadMotion(options_in.data_root, scenario_in.data.sequence)),
+      motion(ReplayedMotion(ReadMotion(options_in.data_root, scenario_in.data.sequence),
+                            scenario_in.data)),
       replay(motion, scenario_in.data.start_frame, scenario_in.data.duration,
              MakeReplayOptions(scenario_in)),
       scene(MakeSceneOptions(scenario_in)),
@@ -511,7 +512,7 @@ void Predict(RunState* state) {
               " forecaster failed at update " + std::to_string(index) + ": " + e.what();
     return;
   }
-  state->prediction_metrics->Add(f.update, replay);
+  state->prediction_metrics->Add(f.update, replay, state->step * state->control_dt);
 }
 
 void Control(RunState* state) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -15,6 +16,7 @@
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/predictor/motion_transform.h"
 
 namespace foresight::sim {
 
@@ -178,11 +180,11 @@ const std::vector<std::string> kTopKeys = {
     "name",  "seed",       "physics_timestep", "control_period", "data", "person",
     "robot", "controller", "recording",        "predictor",      "vary", "sensing"};
 const std::vector<std::string> kSensingKeys = {"latency", "dropout"};
-const std::vector<std::string> kVaryKeys = {"clips", "start_frame", "position_x", "position_y",
-                                            "yaw_deg"};
+const std::vector<std::string> kVaryKeys = {"clips",   "start_frame", "position_x", "position_y",
+                                            "yaw_deg", "speed",       "mirror"};
 const std::vector<std::string> kClipKeys = {"subject", "action", "subaction"};
-const std::vector<std::string> kDataKeys = {"subject", "action", "subaction", "start_frame",
-                                            "duration"};
+const std::vector<std::string> kDataKeys = {"subject",  "action", "subaction", "start_frame",
+                                            "duration", "speed",  "mirror"};
 const std::vector<std::string> kPersonKeys = {"position", "yaw_deg", "apply_root_motion"};
 const std::vector<std::string> kRobotKeys = {"base_position", "waypoints", "joint_speed_fraction",
                                              "profile", "dwell_time"};
@@ -244,23 +246,24 @@ double* SsmField(SsmOptions* o, const std::string& key) {
 
 // That the recording exists under data_root and holds `duration` from `start_frame`: the replay
 // (replay.h) uses the even archive frames as 25 Hz keyframes from start_frame and needs the one
-// at or after the end.
+// at or after the end. Frames count in the clip replayed at `speed` (WarpMotion).
 void CheckRecording(const Reader& r, const YAML::Mark& clip_mark, const YAML::Mark& length_mark,
                     const std::string& clip_keys, const std::filesystem::path& data_root,
                     const SequenceId& sequence, long long start_frame, const std::string& start_key,
-                    double duration) {
+                    double duration, double speed) {
   if (!FindSequenceFile(data_root, sequence)) {
     r.Fail(clip_mark, "recording " + sequence.ToString() + " (" + clip_keys + ") not found under " +
                           (data_root / "dataset").string());
   }
-  const int num_frames = ReadMotion(data_root, sequence).num_frames();
+  const int num_frames = ReplayedFrameCount(ReadMotion(data_root, sequence).num_frames(), speed);
   const int num_keyframes = static_cast<int>(std::ceil(duration / kReplayKeyframeDt - 1e-9)) + 1;
   const long long last_frame = start_frame + 2LL * (num_keyframes - 1);
   if (last_frame >= num_frames) {
     std::ostringstream out;
     out << "'data.duration' = " << duration << " s from " << start_key << " = " << start_frame
-        << " is out of range: " << sequence.ToString() << " has " << num_frames
-        << " frames (50 Hz) and this needs frame " << last_frame;
+        << " is out of range: " << sequence.ToString() << " has " << num_frames << " frames (50 Hz";
+    if (speed != 1.0) out << " at speed " << speed;
+    out << ") and this needs frame " << last_frame;
     r.Fail(length_mark, out.str());
   }
 }
@@ -299,10 +302,17 @@ void ReadData(const Reader& r, const YAML::Node& node, const std::filesystem::pa
   data->duration = r.Double(duration, "data.duration");
   r.Range(data->duration > 0.0 && data->duration <= 3600.0, duration, "data.duration",
           "in (0, 3600] s");
+  if (Reader::Has(node, "speed")) {
+    const YAML::Node n = node["speed"];
+    data->speed = r.Double(n, "data.speed");
+    r.Range(data->speed >= kMinReplaySpeed && data->speed <= kMaxReplaySpeed, n, "data.speed",
+            "in [0.25, 4]");
+  }
+  if (Reader::Has(node, "mirror")) data->mirror = r.Bool(node["mirror"], "data.mirror");
   if (data_root.empty()) return;
   CheckRecording(r, subject.Mark(), duration.Mark(), "data.subject, data.action, data.subaction",
-                 data_root, data->sequence, data->start_frame, "'data.start_frame'",
-                 data->duration);
+                 data_root, data->sequence, data->start_frame, "'data.start_frame'", data->duration,
+                 data->speed);
 }
 
 void ReadPerson(const Reader& r, const YAML::Node& node, PersonOptions* person) {
@@ -407,8 +417,10 @@ void ReadController(const Reader& r, const YAML::Node& node, ControllerOptions* 
   }
   if (Reader::Has(node, "reroute")) predictive.reroute = r.Bool(node["reroute"], path + ".reroute");
   if (Reader::Has(node, "reroute_max_candidates")) {
-    predictive.reroute_max_candidates = static_cast<int>(
-        r.Integer(node["reroute_max_candidates"], path + ".reroute_max_candidates"));
+    // Clamped before narrowing, so that the range check below sees 4294967298 and not 2.
+    predictive.reroute_max_candidates = static_cast<int>(std::clamp<long long>(
+        r.Integer(node["reroute_max_candidates"], path + ".reroute_max_candidates"),
+        std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
   }
   std::string error;
   if (!ssm.IsValid(&error) || !predictive.IsValid(&error)) {
@@ -610,6 +622,13 @@ void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::pa
   }
   if (Reader::Has(node, "start_frame")) {
     vary->start_frame = ReadRange(r, node["start_frame"], "vary.start_frame", 0, 1000000, "");
+    // The run draws a whole frame in [ceil(lo), floor(hi)] (DrawScenarioVariations), and
+    // uniform_int_distribution has no answer for an empty range ([0.5, 0.7]).
+    if (std::ceil(vary->start_frame->lo) > std::floor(vary->start_frame->hi)) {
+      const YAML::Node n = node["start_frame"];
+      r.Fail(n.Mark(), "'vary.start_frame' = [" + n[0].Scalar() + ", " + n[1].Scalar() +
+                           "] holds no whole frame; it must include one");
+    }
   }
   if (Reader::Has(node, "position_x")) {
     vary->position_x = ReadRange(r, node["position_x"], "vary.position_x", -50, 50, " m");
@@ -621,7 +640,19 @@ void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::pa
     const DrawRange deg = ReadRange(r, node["yaw_deg"], "vary.yaw_deg", -360, 360, " deg");
     vary->yaw = DrawRange{deg.lo * kDegreesToRadians, deg.hi * kDegreesToRadians};
   }
+  if (Reader::Has(node, "speed")) {
+    vary->speed = ReadRange(r, node["speed"], "vary.speed", kMinReplaySpeed, kMaxReplaySpeed,
+                            " (replay speed)");
+  }
+  if (Reader::Has(node, "mirror")) {
+    const YAML::Node n = node["mirror"];
+    vary->mirror = r.Double(n, "vary.mirror");
+    r.Range(*vary->mirror >= 0.0 && *vary->mirror <= 1.0, n, "vary.mirror",
+            "a probability in [0, 1]");
+  }
   if (data_root.empty()) return;
+  // The fastest replay is the shortest.
+  const double speed = vary->speed ? vary->speed->hi : s.data.speed;
   // Every clip the run may draw must hold the run from the latest start frame it may draw.
   const long long latest = vary->start_frame
                                ? static_cast<long long>(std::floor(vary->start_frame->hi))
@@ -630,16 +661,16 @@ void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::pa
       vary->start_frame ? std::string("the largest 'vary.start_frame'") : "'data.start_frame'";
   const YAML::Mark length_mark = vary->start_frame ? node["start_frame"].Mark() : node.Mark();
   if (vary->clips.empty()) {
-    if (vary->start_frame) {
+    if (vary->start_frame || vary->speed) {
       CheckRecording(r, node.Mark(), length_mark, "data.subject, data.action, data.subaction",
-                     data_root, s.data.sequence, latest, start_key, s.data.duration);
+                     data_root, s.data.sequence, latest, start_key, s.data.duration, speed);
     }
     return;
   }
   for (std::size_t i = 0; i < vary->clips.size(); ++i) {
     const YAML::Node clip = node["clips"][i];
     CheckRecording(r, clip.Mark(), clip.Mark(), "vary.clips[" + std::to_string(i) + "]", data_root,
-                   vary->clips[i], latest, start_key, s.data.duration);
+                   vary->clips[i], latest, start_key, s.data.duration, speed);
   }
 }
 
@@ -783,6 +814,18 @@ void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
 
 }  // namespace
 
+int ReplayedFrameCount(int num_frames, double speed) {
+  if (num_frames <= 0) return 0;
+  return speed == 1.0 ? num_frames
+                      : static_cast<int>(std::floor((num_frames - 1) / speed + 1e-9)) + 1;
+}
+
+Motion ReplayedMotion(Motion clip, const DataSourceOptions& data) {
+  if (data.mirror) clip = MirrorMotion(clip);
+  if (data.speed != 1.0) clip = WarpMotion(clip, data.speed);
+  return clip;
+}
+
 Scenario DrawScenarioVariations(const Scenario& scenario) {
   Scenario s = scenario;
   const ScenarioVariations& vary = scenario.vary;
@@ -803,6 +846,8 @@ Scenario DrawScenarioVariations(const Scenario& scenario) {
   if (vary.position_x) s.person.position.x() = uniform(*vary.position_x);
   if (vary.position_y) s.person.position.y() = uniform(*vary.position_y);
   if (vary.yaw) s.person.yaw = uniform(*vary.yaw);
+  if (vary.speed) s.data.speed = uniform(*vary.speed);
+  if (vary.mirror) s.data.mirror = std::uniform_real_distribution<double>(0, 1)(rng) < *vary.mirror;
   s.vary = {};
   return s;
 }
@@ -821,6 +866,8 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "subaction" << YAML::Value << s.data.sequence.subaction;
   out << YAML::Key << "start_frame" << YAML::Value << s.data.start_frame;
   out << YAML::Key << "duration" << YAML::Value << Num(s.data.duration);
+  out << YAML::Key << "speed" << YAML::Value << Num(s.data.speed);
+  out << YAML::Key << "mirror" << YAML::Value << s.data.mirror;
   out << YAML::EndMap;
 
   out << YAML::Key << "person" << YAML::Value << YAML::BeginMap;
@@ -912,6 +959,8 @@ std::string WriteScenarioYaml(const Scenario& s) {
     range("position_x", vary.position_x, 1.0);
     range("position_y", vary.position_y, 1.0);
     range("yaw_deg", vary.yaw, 1.0 / kDegreesToRadians);
+    range("speed", vary.speed, 1.0);
+    if (vary.mirror) out << YAML::Key << "mirror" << YAML::Value << Num(*vary.mirror);
     out << YAML::EndMap;
   }
 

@@ -49,13 +49,14 @@ std::unique_ptr<VideoEncoder> VideoEncoder::Start(const std::filesystem::path& p
   const std::string fps = std::to_string(options.fps);
   const std::string crf = std::to_string(options.crf);
   const std::string out = encoder->temp_path_.string();
+  // -xerror: without it, ffmpeg exits 0 after failing to write the trailer (disk full), leaving
+  // a truncated MP4 that Finish() would rename into place.
   std::vector<std::string> args = {
-      options.ffmpeg, "-nostdin", "-y",       "-loglevel", "error",
-      "-f",           "rawvideo", "-pix_fmt", "rgb24",     "-s",
-      size,           "-r",       fps,        "-i",        "pipe:0",
-      "-an",          "-c:v",     "libx264",  "-preset",   options.preset,
-      "-crf",         crf,        "-pix_fmt", "yuv420p",   "-movflags",
-      "+faststart",   "-f",       "mp4",      out};
+      options.ffmpeg, "-nostdin",  "-xerror",      "-y",     "-loglevel", "error",
+      "-f",           "rawvideo",  "-pix_fmt",     "rgb24",  "-s",        size,
+      "-r",           fps,         "-i",           "pipe:0", "-an",       "-c:v",
+      "libx264",      "-preset",   options.preset, "-crf",   crf,         "-pix_fmt",
+      "yuv420p",      "-movflags", "+faststart",   "-f",     "mp4",       out};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -19,17 +19,13 @@ struct ProgramResult {
   std::string output;
 };
 
-/// Runs `foresight ARGS` (ARGS as a shell would split them) with its output in log_file.
-inline ProgramResult RunForesight(const std::string& args, const std::filesystem::path& log_file) {
-  // Appended piece by piece (GCC 12's -Wrestrict misfires on "'" + std::string&&).
-  std::string command = "'";
-  command += (BinaryDir() / "foresight").string();
-  command += "' ";
-  command += args;
-  command += " >'";
-  command += log_file.string();
-  command += "' 2>&1";
-  const int status = std::system(command.c_str());
+/// Runs a shell command with its stdout and stderr in log_file.
+inline ProgramResult RunShell(const std::string& command, const std::filesystem::path& log_file) {
+  std::string line = command;
+  line += " >'";
+  line += log_file.string();
+  line += "' 2>&1";
+  const int status = std::system(line.c_str());
   ProgramResult result;
   if (status != -1 && WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
   std::ifstream in(log_file, std::ios::binary);
@@ -37,6 +33,16 @@ inline ProgramResult RunForesight(const std::string& args, const std::filesystem
   ss << in.rdbuf();
   result.output = ss.str();
   return result;
+}
+
+/// Runs `foresight ARGS` (ARGS as a shell would split them) with its output in log_file.
+inline ProgramResult RunForesight(const std::string& args, const std::filesystem::path& log_file) {
+  // Appended piece by piece (GCC 12's -Wrestrict misfires on "'" + std::string&&).
+  std::string command = "'";
+  command += (BinaryDir() / "foresight").string();
+  command += "' ";
+  command += args;
+  return RunShell(command, log_file);
 }
 
 /// A whole file's bytes ("" if it cannot be read).

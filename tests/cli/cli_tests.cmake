@@ -116,7 +116,7 @@ set_tests_properties(cli_run_smoke PROPERTIES LABELS cli TIMEOUT 300)
 foresight_cli_test(cli_run_without_ffmpeg RC 1 ENVIRONMENT "PATH=/nonexistent"
   CMD run ${CMAKE_SOURCE_DIR}/scenarios/smoke.yaml --out ${_scratch}/run_without_ffmpeg --quiet
   EXPECT "error: video disabled: cannot start 'ffmpeg' \\(No such file or directory\\): is ffmpeg installed"
-         "outputs in .*run_without_ffmpeg: log.csv, summary.json, scenario.yaml")
+         "outputs in .*run_without_ffmpeg: log.csv, predictions.csv, summary.json, scenario.yaml")
 add_test(NAME cli_run_without_ffmpeg_summary
   COMMAND sh -c "grep -q '\"written\": false' \"$0/summary.json\" && grep -q '\"error\": \"cannot start .ffmpeg.' \"$0/summary.json\" && test ! -e \"$0/video.mp4\""
           ${_scratch}/run_without_ffmpeg)

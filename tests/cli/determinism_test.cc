@@ -1,11 +1,12 @@
 // Determinism (issue 12) through the foresight executable: two runs of one scenario and seed give
-// byte-identical log.csv and the same summary.json apart from wall-clock fields; eval with 1 and
-// 2 threads gives the same metrics.json apart from timing; two trainings of a small slice give
-// models with identical parameters.
+// byte-identical log.csv, the same predictions.csv and summary.json apart from wall-clock fields;
+// eval with 1 and 2 threads gives the same metrics.json apart from timing; two trainings of a small
+// slice give models with identical parameters.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "cli_test_util.h"
@@ -51,6 +52,21 @@ TEST(DeterminismTest, RunRepeatsExactly) {
   const std::string log_a = ReadBytes(scratch / "a/log.csv");
   ASSERT_GT(log_a.size(), 1000u);
   EXPECT_TRUE(log_a == ReadBytes(scratch / "b/log.csv")) << "log.csv differs";
+  // predictions.csv: identical apart from its wall-clock column, latency_ms (the third).
+  const auto without_latency = [](const std::string& csv) {
+    std::string out;
+    std::istringstream in(csv);
+    for (std::string line; std::getline(in, line);) {
+      const auto first = line.find(','), second = line.find(',', first + 1),
+                 third = line.find(',', second + 1);
+      out += line.substr(0, second) + line.substr(third) + "\n";
+    }
+    return out;
+  };
+  const std::string predictions_a = without_latency(ReadBytes(scratch / "a/predictions.csv"));
+  ASSERT_GT(predictions_a.size(), 1000u);
+  EXPECT_TRUE(predictions_a == without_latency(ReadBytes(scratch / "b/predictions.csv")))
+      << "predictions.csv differs";
   EXPECT_EQ(ReadBytes(scratch / "a/scenario.yaml"), ReadBytes(scratch / "b/scenario.yaml"));
   // Wall-clock fields: the run's wall time and real-time factor, the forecaster's latency.
   const auto clean = [](const nlohmann::json& j) {

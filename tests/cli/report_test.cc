@@ -6,6 +6,7 @@
 // folder that is not a run's.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -77,9 +78,12 @@ TEST(RunReportTest, RunWritesASelfContainedReport) {
                    out.parent_path() / "run.log");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("outputs in " + out.string() +
-                            ": log.csv, summary.json, scenario.yaml, video.mp4"),
+                            ": log.csv, predictions.csv, summary.json, scenario.yaml, video.mp4"),
             std::string::npos)
       << run.output;
+  // predictions.csv: a header and one row per forecast update (3 s at 25 Hz).
+  const std::string predictions = ReadBytes(out / "predictions.csv");
+  EXPECT_EQ(std::count(predictions.begin(), predictions.end(), '\n'), 76) << predictions;
   EXPECT_NE(run.output.find("report.html\n"), std::string::npos) << run.output;
   const std::string html = ReadBytes(out / "report.html");
   ASSERT_FALSE(html.empty());
@@ -173,6 +177,7 @@ TEST(RunReportTest, NoPlotsWritesNoTimelineAndRemovesTheOldOne) {
                                 out.parent_path() / "run.log");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_FALSE(fs::exists(out / "timeline.png"));
+  EXPECT_FALSE(fs::exists(out / "predictions.csv"));  // no forecaster, no forecast to log
   EXPECT_NE(run.output.find("removed the previous run's timeline.png (not written by this run)"),
             std::string::npos)
       << run.output;

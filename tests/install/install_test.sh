@@ -8,10 +8,14 @@
 #   4. the installed program runs scenarios/smoke.yaml from another working directory, once as
 #      is (the source tree is there, so it is used first) and once with
 #      FORESIGHT_IGNORE_SOURCE_TREE=1, where the model and the plot script must come from
-#      SCRATCH/prefix/share/foresight.
+#      SCRATCH/prefix/share/foresight;
+#   5. with PYTHON and PYTHON_DIR (the build has the Python module): the installed module, imported
+#      from SCRATCH/prefix/PYTHON_DIR with FORESIGHT_IGNORE_SOURCE_TREE=1, finds the installed
+#      default model and scenarios and forecasts one window with them.
 # Usage: install_test.sh BUILD_DIR SOURCE_DIR DATA_ROOT SCRATCH CMAKE CXX_COMPILER
+#                        [PYTHON PYTHON_DIR]
 set -euo pipefail
-build=$1 source=$2 data=$3 scratch=$4 cmake=$5 cxx=$6
+build=$1 source=$2 data=$3 scratch=$4 cmake=$5 cxx=$6 python=${7:-} python_dir=${8:-}
 prefix=$scratch/prefix
 fail() { echo "install_test: FAIL: $*" >&2; exit 1; }
 # Runs a command quietly; prints its output if it fails.
@@ -72,4 +76,28 @@ model=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1])
   "$scratch/run_installed/summary.json")
 [[ $model == "$prefix/share/foresight/models/p1_6d.fsgp" ]] || fail "installed run used model $model"
 echo "installed program ran smoke.yaml from $scratch/cwd (model $model)"
+
+if [[ -n $python ]]; then
+  compgen -G "$prefix/$python_dir/foresight*.so" >/dev/null ||
+    fail "not installed: $python_dir/foresight*.so"
+  out=$(cd "$scratch/cwd" && FORESIGHT_IGNORE_SOURCE_TREE=1 PYTHONPATH="$prefix/$python_dir" \
+        "$python" - "$prefix" "$data" 2>&1 <<'EOF'
+import pathlib, sys
+import foresight
+prefix, data = pathlib.Path(sys.argv[1]), sys.argv[2]
+share = prefix / "share" / "foresight"
+assert pathlib.Path(foresight.__file__).is_relative_to(prefix), foresight.__file__
+assert foresight.default_model_path() == share / "models" / "p1_6d.fsgp", foresight.default_model_path()
+assert foresight.share_dir("scenarios") == share / "scenarios", foresight.share_dir("scenarios")
+p = foresight.Predictor()
+a = foresight.downsample_to_25hz(foresight.read_motion("S9", "walking", 1, data=data))
+f = p.forecast(a[:p.num_input_frames])
+occ = p.occupancy_linearized(f, a[p.num_input_frames - 1])
+s = foresight.load_scenario(foresight.share_dir("scenarios") / "smoke.yaml", data=data)
+print(f"installed module {foresight.__file__}: {f.num_steps} steps x {f.num_groups} groups, "
+      f"occupancy {occ.mean_p_HJ.shape}, scenario {s.name}, model {p.path}")
+EOF
+  ) || fail "installed Python module: $out"
+  echo "$out"
+fi
 echo "install_test: ok in $SECONDS s"

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
@@ -260,9 +261,9 @@ TEST_F(GpPredictionTest, MetricsAreExactForPerfectAndDisplacedPredictions) {
     return u;
   };
   PredictionMetrics metrics(options, "m.fsgp", duration);
-  metrics.Add(make(0, 0.0), replay);
-  metrics.Add(make(5, 0.05), replay);
-  metrics.Add(make(10, 0.0), replay);
+  metrics.Add(make(0, 0.0), replay, 0.0);
+  metrics.Add(make(5, 0.05), replay, 0.28);
+  metrics.Add(make(10, 0.0), replay, 0.48);
   const PredictionSummary s = metrics.Summary();
   EXPECT_EQ(s.num_updates, 3);
   EXPECT_EQ(s.model, "m.fsgp");
@@ -287,6 +288,30 @@ TEST_F(GpPredictionTest, MetricsAreExactForPerfectAndDisplacedPredictions) {
   EXPECT_TRUE(j["horizons"]["2.0"]["coverage"].is_null());
   EXPECT_NEAR(j["horizons"]["0.4"]["coverage"].get<double>(), 2.0 / 3.0, 1e-12);
   EXPECT_EQ(j["num_updates"], 3);
+
+  // predictions.csv: the same numbers per update, empty past the run's end.
+  const std::string csv = metrics.FormatCsv();
+  std::vector<std::string> lines;
+  for (std::size_t at = 0, end; (end = csv.find('\n', at)) != std::string::npos; at = end + 1) {
+    lines.push_back(csv.substr(at, end - at));
+  }
+  ASSERT_EQ(lines.size(), 4u) << csv;
+  EXPECT_EQ(lines[0],
+            "t,t_observed,latency_ms,coverage_0.4,mpjpe_0.4,radius_0.4,coverage_1.0,mpjpe_1.0,"
+            "radius_1.0,coverage_2.0,mpjpe_2.0,radius_2.0");
+  EXPECT_THAT(lines[1], ::testing::StartsWith("0.000,0.000,1.000,1,0,"));
+  EXPECT_THAT(lines[2], ::testing::StartsWith("0.280,0.200,6.000,0,0.05,"));
+  EXPECT_THAT(lines[2], ::testing::EndsWith(",,,"));  // 1.2 s < 0.2 + 2 s
+  EXPECT_THAT(lines[3], ::testing::MatchesRegex("0.480,0.400,11.000,1,0,[0-9.]+,,,,,,"));
+  // The 0.4 s radius column averages to the summary's mean region radius.
+  double radius_sum = 0.0;
+  for (int row = 1; row <= 3; ++row) {
+    std::vector<std::string> fields;
+    std::stringstream ss(lines[row]);
+    for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
+    radius_sum += std::stod(fields.at(5));
+  }
+  EXPECT_NEAR(radius_sum / 3, s.horizons[0].region_radius_mean, 1e-5);
 }
 
 TEST(PredictionSummaryTest, NoForecasterHasNoNumbers) {

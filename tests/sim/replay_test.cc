@@ -14,6 +14,7 @@
 #include "foresight/predictor/motion_io.h"
 #include "foresight/sim/humanoid.h"
 #include "foresight/sim/mujoco_eigen.h"
+#include "foresight/sim/scenario.h"
 #include "foresight/sim/scene.h"
 #include "mujoco_fixture.h"
 
@@ -150,6 +151,53 @@ TEST_F(ReplayTest, MocapBonesSitWhereFkPutsTheJoints) {
 TEST_F(ReplayTest, TooShortRecordingIsAnInputErrorNamingTheSequence) {
   EXPECT_THAT([] { HumanReplay(S9Walking(), S9Walking().num_frames() - 10, 1.0); },
               ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("S9/walking_1")));
+}
+
+}  // namespace
+}  // namespace foresight::sim
+
+namespace foresight::sim {
+namespace {
+
+// data.speed and data.mirror reach the replay (ReplayedMotion, scenario.h): at speed 2 the
+// person at keyframe k stands as the unwarped replay's at keyframe 2k, walking root included;
+// mirrored, every joint is the mirror image of its counterpart in the person's own frame.
+TEST(ReplayedMotionTest, SpeedAndMirrorReachTheReplay) {
+  const Motion clip = ReadMotion(foresight::testing::DataRoot(), {"S9", "walking", 1});
+  ReplayOptions options;
+  options.apply_root_motion = true;
+  options.position = Eigen::Vector3d(1.0, 0.5, 0.0);
+  options.yaw = 0.3;
+  DataSourceOptions data;
+  data.speed = 2.0;
+  const HumanReplay normal(clip, 0, 8.0, options);
+  const HumanReplay fast(ReplayedMotion(clip, data), 0, 4.0, options);
+  HumanPose a, b;
+  double walked = 0.0;
+  for (int k = 0; k < fast.num_keyframes(); k += 9) {
+    normal.CalcKeyframePose(2 * k, &a);
+    fast.CalcKeyframePose(k, &b);
+    // To the drift of the re-differenced root increments (motion_transform_test.cc).
+    ASSERT_LT((a.p_WJ - b.p_WJ).colwise().norm().maxCoeff(), 2e-4) << k;
+    walked = std::max(walked, (b.p_WJ.col(0) - options.position).head<2>().norm());
+  }
+  EXPECT_GT(walked, 1.0);  // m: the check covers a walk, not a pose held in place
+
+  data = {};
+  data.mirror = true;
+  options.apply_root_motion = false;
+  options.yaw = 0.0;
+  options.position.setZero();
+  const HumanReplay mirrored(ReplayedMotion(clip, data), 0, 2.0, options);
+  const HumanReplay plain(clip, 0, 2.0, options);
+  plain.CalcKeyframePose(25, &a);
+  mirrored.CalcKeyframePose(25, &b);
+  // LeftHand (19) and RightHand (27) trade places across the person's sagittal plane: equal
+  // heights, equal distances from the hips (to the skeleton's arm asymmetry, 10 um a bone).
+  EXPECT_NEAR(b.p_WJ(2, 19), a.p_WJ(2, 27), 3e-5);
+  EXPECT_NEAR((b.p_WJ.col(19) - b.p_WJ.col(0)).norm(), (a.p_WJ.col(27) - a.p_WJ.col(0)).norm(),
+              3e-5);
+  EXPECT_GT(std::abs(a.p_WJ(2, 19) - a.p_WJ(2, 27)), 0.005);  // the hands are not level
 }
 
 }  // namespace

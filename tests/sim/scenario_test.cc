@@ -364,6 +364,8 @@ TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
   position_x: [0.9, 1.2]
   position_y: [-0.2, 0.2]
   yaw_deg: [160, 200]
+  speed: [0.8, 1.2]
+  mirror: 0.25
 )";
   const Scenario s = ParseScenario(text, "vary.yaml", DataRoot());
   ASSERT_EQ(s.vary.clips.size(), 2u);
@@ -373,7 +375,9 @@ TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
   EXPECT_EQ(back.vary.clips[1].subject, "S11");
   EXPECT_EQ(back.vary.position_x->hi, 1.2);
   EXPECT_NEAR(back.vary.yaw->lo, 160 * std::numbers::pi / 180, 1e-12);
-  int clip_s11 = 0;
+  EXPECT_EQ(back.vary.speed->lo, 0.8);
+  EXPECT_EQ(back.vary.mirror, 0.25);
+  int clip_s11 = 0, mirrored = 0;
   double x_min = 10, x_max = -10;
   for (std::uint64_t seed = 0; seed < 200; ++seed) {
     Scenario seeded = s;
@@ -389,6 +393,9 @@ TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
     EXPECT_GE(d.person.yaw, 160 * std::numbers::pi / 180 - 1e-12);
     EXPECT_LE(d.person.yaw, 200 * std::numbers::pi / 180 + 1e-12);
     EXPECT_EQ(d.person.position.z(), 0.0);  // not varied
+    EXPECT_GE(d.data.speed, 0.8);
+    EXPECT_LE(d.data.speed, 1.2);
+    mirrored += d.data.mirror ? 1 : 0;
     clip_s11 += d.data.sequence.subject == "S11" ? 1 : 0;
     x_min = std::min(x_min, d.person.position.x());
     x_max = std::max(x_max, d.person.position.x());
@@ -397,11 +404,15 @@ TEST(ScenarioTest, VariationsAreDrawnFromTheSeedInsideTheirRanges) {
     EXPECT_EQ(again.person.position, d.person.position);
     EXPECT_EQ(again.data.start_frame, d.data.start_frame);
     EXPECT_EQ(again.data.sequence.ToString(), d.data.sequence.ToString());
+    EXPECT_EQ(again.data.speed, d.data.speed);
+    EXPECT_EQ(again.data.mirror, d.data.mirror);
     EXPECT_EQ(WriteScenarioYaml(d).find("\nvary:"), std::string::npos);
   }
   // Both clips and the whole range are drawn (200 uniform draws).
   EXPECT_GT(clip_s11, 60);
   EXPECT_LT(clip_s11, 140);
+  EXPECT_GT(mirrored, 25);  // 200 draws at 0.25: 50 +- 6
+  EXPECT_LT(mirrored, 75);
   EXPECT_LT(x_min, 0.92);
   EXPECT_GT(x_max, 1.18);
   // Without a vary section nothing changes.
@@ -438,7 +449,15 @@ TEST(ScenarioTest, VariationErrorsNameTheKey) {
             "12:16: 'vary.start_frame' must be a range [lo, hi]");
   EXPECT_THAT(ErrorOf(base + "  clips: [{subject: S9, action: running}]\n"),
               HasSubstr("'vary.clips[0].action' = 'running'; must be one of"));
-  EXPECT_THAT(ErrorOf(base + "  speed: [1, 2]\n"), HasSubstr("unknown key 'speed' in vary"));
+  EXPECT_THAT(ErrorOf(base + "  speeds: [1, 2]\n"), HasSubstr("unknown key 'speeds' in vary"));
+  EXPECT_EQ(ErrorOf(base + "  speed: [0.5, 5]\n"),
+            "12:10: 'vary.speed' = [0.5, 5] is out of range; must be within [0.25, 4] (replay "
+            "speed)");
+  EXPECT_EQ(ErrorOf(base + "  mirror: 1.5\n"),
+            "12:11: 'vary.mirror' = 1.5 is out of range; must be a probability in [0, 1]");
+  // The fastest replay must still hold the run: 3 s of S9/walking_1 at 4x needs 12 s of it.
+  EXPECT_THAT(ErrorOf(base + "  start_frame: [0, 1600]\n  speed: [1, 4]\n", DataRoot()),
+              HasSubstr("frames (50 Hz at speed 4) and this needs frame 1750"));
   // Every clip must hold the run from the latest start frame the range allows.
   EXPECT_THAT(ErrorOf(base + "  start_frame: [0, 100000]\n", DataRoot()),
               HasSubstr("from the largest 'vary.start_frame' = 100000 is out of range"));
@@ -511,6 +530,8 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
     EXPECT_EQ(b.data.sequence, a.data.sequence);
     EXPECT_EQ(b.data.start_frame, a.data.start_frame);
     EXPECT_EQ(b.data.duration, a.data.duration);
+    EXPECT_EQ(b.data.speed, a.data.speed);
+    EXPECT_EQ(b.data.mirror, a.data.mirror);
     EXPECT_EQ(b.person.position, a.person.position);
     EXPECT_NEAR(b.person.yaw, a.person.yaw, 1e-15);
     EXPECT_EQ(b.person.apply_root_motion, a.person.apply_root_motion);
@@ -544,6 +565,17 @@ TEST(ScenarioTest, ResolvedWriteBackRoundTrips) {
     EXPECT_EQ(b.predictor.occupancy, a.predictor.occupancy);
     EXPECT_EQ(b.predictor.root_acceleration_sd, a.predictor.root_acceleration_sd);
   }
+  // The replay's speed and mirroring, away from their defaults.
+  std::string warped_text = kMinimal;
+  warped_text.insert(warped_text.find("person:"), "  speed: 0.8\n  mirror: true\n");
+  const Scenario warped = ParseScenario(warped_text, "w.yaml", DataRoot());
+  EXPECT_EQ(warped.data.speed, 0.8);
+  EXPECT_TRUE(warped.data.mirror);
+  const Scenario warped_back = ParseScenario(WriteScenarioYaml(warped), "resolved.yaml");
+  EXPECT_EQ(warped_back.data.speed, 0.8);
+  EXPECT_TRUE(warped_back.data.mirror);
+  EXPECT_EQ(ErrorOf(warped_text.replace(warped_text.find("0.8"), 3, "0.1")),
+            "5:10: 'data.speed' = 0.1 is out of range; must be in [0.25, 4]");
   // Every predictor key, set away from its default, survives the round trip.
   const Scenario custom = ParseScenario(std::string(kMinimal) + R"(predictor:
   forecaster: none

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <string_view>
@@ -129,11 +130,28 @@ json RootToJson(const RootModel& r) {
           {"noise_yaw_rate", MatrixToJson(r.noise_yaw_rate)}};
 }
 
+// Before any parameters are allocated: a corrupt header can declare sizes that would take
+// terabytes (or overflow GpLayout's std::int64_t sums), and the count the file holds bounds them.
+// The leading terms of GpLayout's size, in double, are a lower bound that cannot overflow.
+void CheckSizesFit(const GpConfig& c, int num_groups, std::uint64_t n_params,
+                   const std::filesystem::path& path, const std::string& what) {
+  const double H = c.input_size, F = c.output_size, L = c.num_latents, M = c.num_inducing;
+  const double needed = num_groups * (c.num_inducing_sets() * H * M + L * F + L * M * M);
+  if (needed > static_cast<double>(n_params)) {
+    char count[32];
+    std::snprintf(count, sizeof count, "%.0f", needed);
+    throw InputError(path, 0,
+                     "wrong sizes: the " + what + " configuration needs at least " + count +
+                         " parameters, the file holds " + std::to_string(n_params));
+  }
+}
+
 // The root's fields; its parameters follow the body's in the file's parameter block.
-RootModel RootFromJson(const json& j, const std::filesystem::path& path) {
+RootModel RootFromJson(const json& j, const std::filesystem::path& path, std::uint64_t n_params) {
   RootModel r;
   const std::string w = "root";
   const GpConfig config = ConfigFromJson(Get<json>(j, "config", path, w), path);
+  CheckSizesFit(config, kNumRootComponents, n_params, path, "root");
   r.params = GpParameters(config, kNumRootComponents);
   r.num_past_poses = Get<int>(j, "num_past_poses", path, w);
   r.pose_dt = Get<double>(j, "pose_dt", path, w);
@@ -418,8 +436,11 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
   const GpConfig config = ConfigFromJson(Get<json>(header, "config", path, ""), path);
   const int num_groups = Get<int>(header, "num_groups", path, "");
   if (num_groups < 0) throw InputError(path, 0, "num_groups = " + std::to_string(num_groups));
+  CheckSizesFit(config, num_groups, n_params, path, "body");
   model.params = GpParameters(config, num_groups);
-  if (version >= 2 && header.contains("root")) model.root = RootFromJson(header["root"], path);
+  if (version >= 2 && header.contains("root")) {
+    model.root = RootFromJson(header["root"], path, n_params);
+  }
   const std::uint64_t body_params = model.params.data().size();
   const std::uint64_t root_params = model.root ? model.root->params.data().size() : 0;
   if (body_params + root_params != n_params) {

@@ -14,14 +14,17 @@
 
 namespace foresight {
 
+std::filesystem::path AtomicTemporaryPath(const std::filesystem::path& path) {
+  return path.string() + ".tmp." + std::to_string(static_cast<long>(::getpid()));
+}
+
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content) {
   std::error_code ec;
   if (path.has_parent_path()) {
     std::filesystem::create_directories(path.parent_path(), ec);
     if (ec) throw InputError(path, 0, "cannot create directory: " + ec.message());
   }
-  const std::filesystem::path tmp =
-      path.string() + ".tmp." + std::to_string(static_cast<long>(::getpid()));
+  const std::filesystem::path tmp = AtomicTemporaryPath(path);
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
     if (f == nullptr)

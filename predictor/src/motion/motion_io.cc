@@ -81,8 +81,10 @@ inline NumberStatus ParseNumber(const char*& p, const char* end, double* value) 
     p = q;
     return NumberStatus::kOk;
   }
-  // Slow path. from_chars takes no leading '+'.
+  // Slow path. from_chars takes no leading '+', so it is skipped, but then a '-' after it would
+  // read "+-5" as -5, which strtod rejects.
   const char* start = (p < end && *p == '+') ? p + 1 : p;
+  if (start != p && start < end && *start == '-') return NumberStatus::kNotANumber;
   double v = 0.0;
   const auto [ptr, ec] = std::from_chars(start, end, v, std::chars_format::general);
   if (ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;

@@ -8,6 +8,10 @@
 
 namespace foresight {
 
+/// <path>.tmp.<pid>: where WriteFileAtomically writes before the rename (so that a process
+/// interrupted by a signal can remove it).
+std::filesystem::path AtomicTemporaryPath(const std::filesystem::path& path);
+
 /// Writes content to path atomically: <path>.tmp.<pid> is written, flushed and renamed over path.
 /// Creates missing parent directories. @throws InputError naming the path if anything fails.
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content);

@@ -182,14 +182,28 @@ class PredictionMetrics {
   /// @param[in] duration the run's length [s]: an update counts at a horizon only if
   ///   t_observed + horizon <= duration
   PredictionMetrics(const PredictorOptions& options, std::string model_path, double duration);
-  /// Adds one update; the truth is the replay's keyframe k + step.
-  void Add(const PredictionUpdate& update, const HumanReplay& replay);
+  /// Adds one update, used by the controller from run time t [s]; the truth is the replay's
+  /// keyframe k + step.
+  void Add(const PredictionUpdate& update, const HumanReplay& replay, double t);
   /// Names the root model in the summary (HumanPredictor::uses_learned_root).
   void SetRootModel(std::string name) { summary_.root_model = std::move(name); }
   PredictionSummary Summary() const;
+  /// predictions.csv: one row per update, `t,t_observed,latency_ms` then per horizon h (0.4, 1,
+  /// 2 s) `coverage_h,mpjpe_h,radius_h`: this update's fraction of the 17 joints inside their
+  /// kappa-sigma sphere at t_observed + h, their mean distance to the truth [m], and the mean
+  /// radius of its regions at that step [m]; empty where the truth lies past the run's end.
+  /// The summary's horizon numbers are these rows' means (joint- and update-weighted).
+  std::string FormatCsv() const;
 
  private:
+  /// One update's numbers for predictions.csv (NaN: not counted at that horizon).
+  struct UpdateRecord {
+    double t = 0.0, t_observed = 0.0, latency_ms = 0.0;
+    std::vector<double> coverage, mpjpe, radius;  ///< per horizon
+  };
+
   PredictionSummary summary_;
+  std::vector<UpdateRecord> records_;
   double duration_ = 0.0;
   std::vector<double> latencies_ms_;
   std::vector<double> covered_, error_sum_, radius_sum_;  ///< per horizon

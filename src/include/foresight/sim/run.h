@@ -15,6 +15,10 @@
 //                  split of t_violation into t_violation_moving and t_intrusion_stopped; by the
 //                  commanded speed), obs_age (the age of the newest observation of the person the
 //                  controller has, Scenario::sensing; 0 without latency or dropped frames) [s]
+//   predictions.csv  with a forecaster: one row per forecast update, its time, latency and, at
+//                  0.4 / 1 / 2 s, its coverage, MPJPE and mean region radius
+//                  (PredictionMetrics::FormatCsv; summary.json's prediction numbers are their
+//                  means)
 //   summary.json   safety.md 7: every SafetySummary field (safety_metrics.h) at the top level
 //                  (d_min, t_violation = t_violation_moving + t_intrusion_stopped, t_unsafe,
 //                  n_unsafe, hindsight_margin_min, contact energy, collisions, stops by cause,
@@ -28,7 +32,7 @@
 //
 // The run owns the folder (run_folder.h): it holds the folder's lock file .foresight.lock from
 // before the set-up to the end (a folder another live run holds is refused with InputError), and
-// once the set-up has passed it removes every output of a previous run (the four names above,
+// once the set-up has passed it removes every output of a previous run (the five names above,
 // the CLI's timeline.png and report.html, and their temporary files) before it simulates, so no
 // stale file (a video from an earlier run with video) sits beside this run's summary. Every other
 // file in the folder is left alone.
@@ -94,10 +98,10 @@ struct RunOptions {
   /// Polled every control step; when it becomes true the run stops and writes its outputs with
   /// "complete": false (the CLI sets it from SIGINT).
   const std::atomic<bool>* stop_requested = nullptr;
-  /// Writes the outputs derived from log.csv and summary.json (the CLI's timeline.png and
-  /// report.html); called once they are written, also for a run that fails mid-way, while the
-  /// folder is still locked, so that another run cannot take the folder between the two. An
-  /// exception from it is reported on stderr and changes nothing else.
+  /// Writes the outputs derived from log.csv and summary.json (timeline.png and report.html:
+  /// AddDerivedRunOutputs, run_report.h); called once they are written, also for a run that
+  /// fails mid-way, while the folder is still locked, so that another run cannot take the folder
+  /// between the two. An exception from it is reported on stderr and changes nothing else.
   std::function<void(const RunSummary&)> after_outputs;
   /// The names after_outputs writes: a previous run's copies are removed like every output, but
   /// not reported as "not written by this run".

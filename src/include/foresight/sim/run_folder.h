@@ -6,10 +6,10 @@
 //                     while the run lasts and removed when it ends (also on error). A lock whose
 //                     PID is not alive (kill(pid, 0) fails with ESRCH) is stale (a run that was
 //                     killed) and is taken over with a warning on stderr.
-//   known outputs     video.mp4, log.csv, summary.json, scenario.yaml (run.h), timeline.png and
-//                     report.html (the CLI's, from the first four), and the temporary files their
-//                     writers use: <name>.tmp.<pid> (WriteFileAtomically, plot_timeline.py) and
-//                     video.mp4.tmp.<pid>.mp4 (VideoEncoder).
+//   known outputs     video.mp4, log.csv, predictions.csv, summary.json, scenario.yaml (run.h),
+//                     timeline.png and report.html (the CLI's, from the others), and the
+//                     temporary files their writers use: <name>.tmp.<pid> (WriteFileAtomically,
+//                     plot_timeline.py) and video.mp4.tmp.<pid>.mp4 (VideoEncoder).
 #pragma once
 
 #include <array>
@@ -22,8 +22,9 @@
 namespace foresight::sim {
 
 /// The file names a run writes into its folder (run.h).
-inline constexpr std::array<const char*, 6> kRunOutputNames = {
-    "video.mp4", "log.csv", "summary.json", "scenario.yaml", "timeline.png", "report.html"};
+inline constexpr std::array<const char*, 7> kRunOutputNames = {
+    "video.mp4",     "log.csv",      "predictions.csv", "summary.json",
+    "scenario.yaml", "timeline.png", "report.html"};
 /// The lock file's name inside a run folder.
 inline constexpr const char* kRunLockName = ".foresight.lock";
 

@@ -17,6 +17,9 @@
 //     subaction: 1                    # optional, 1 or 2
 //     start_frame: 0                  # optional, archive frame (50 Hz)
 //     duration: 3.0                   # required [s]
+//     speed: 1.0                      # optional, replay speed in [0.25, 4] (resampled, not
+//                                     # skipped; start_frame counts frames of the resampled clip)
+//     mirror: false                   # optional, replay the clip mirrored left to right
 //   person:
 //     position: [1.0, 0.0, 0.0]       # required, X_WH translation [m] (z = 0: on the floor)
 //     yaw_deg: 180                    # optional, heading about +z [deg]
@@ -61,6 +64,8 @@
 //     position_x: [0.9, 1.2]          # replaces person.position's x [m]
 //     position_y: [-0.2, 0.2]         # ... its y [m]
 //     yaw_deg: [160, 200]             # replaces person.yaw_deg [deg]
+//     speed: [0.8, 1.2]               # replaces data.speed
+//     mirror: 0.5                     # probability that data.mirror is drawn true
 #pragma once
 
 #include <Eigen/Core>
@@ -81,9 +86,20 @@ namespace foresight::sim {
 /// Which part of which recording the person replays.
 struct DataSourceOptions {
   SequenceId sequence;    ///< subject ("S9"), action ("walking"), subaction (1 or 2)
-  int start_frame = 0;    ///< first archive frame (50 Hz), >= 0
+  int start_frame = 0;    ///< first frame (50 Hz) of the replayed clip (speed applied), >= 0
   double duration = 0.0;  ///< run length [s], > 0
+  double speed = 1.0;     ///< replay speed, [0.25, 4]: the clip resampled (WarpMotion)
+  bool mirror = false;    ///< replay the clip mirrored left to right (MirrorMotion)
 };
+
+inline constexpr double kMinReplaySpeed = 0.25;
+inline constexpr double kMaxReplaySpeed = 4.0;
+
+/// The frames of a clip of num_frames archive frames replayed at speed (WarpMotion).
+int ReplayedFrameCount(int num_frames, double speed);
+/// The recording a run replays: the archive clip mirrored (data.mirror), then time-warped
+/// (data.speed); the clip itself when neither is set.
+Motion ReplayedMotion(Motion clip, const DataSourceOptions& data);
 
 /// Where the person stands: X_WH = translation `position`, rotation yaw about +z.
 struct PersonOptions {
@@ -167,7 +183,11 @@ struct ScenarioVariations {
   std::optional<DrawRange> position_x;   ///< person.position.x [m]
   std::optional<DrawRange> position_y;   ///< person.position.y [m]
   std::optional<DrawRange> yaw;          ///< person.yaw [rad] (YAML: yaw_deg, in degrees)
-  bool empty() const { return clips.empty() && !start_frame && !position_x && !position_y && !yaw; }
+  std::optional<DrawRange> speed;        ///< data.speed, within [0.25, 4]
+  std::optional<double> mirror;          ///< probability of data.mirror = true, [0, 1]
+  bool empty() const {
+    return clips.empty() && !start_frame && !position_x && !position_y && !yaw && !speed && !mirror;
+  }
 };
 
 /// One run, fully resolved (defaults filled in).
@@ -200,7 +220,7 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
 
 /// The scenario with every range and list of `vary` drawn from a generator seeded with
 /// scenario.seed alone (the same seed gives the same person, clip and placement; the order of
-/// the draws is fixed: clip, start frame, x, y, yaw) and `vary` cleared.
+/// the draws is fixed: clip, start frame, x, y, yaw, speed, mirror) and `vary` cleared.
 Scenario DrawScenarioVariations(const Scenario& scenario);
 
 /// The resolved scenario as YAML (every key, defaults included; yaw written as yaw_deg).

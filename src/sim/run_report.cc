@@ -1,5 +1,5 @@
-// WriteRunReport (run_report.h).
-#include "run_report.h"
+// WriteRunReport and the derived outputs of a run (run_report.h).
+#include "foresight/sim/run_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,8 +13,9 @@
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
+#include "foresight/sim/plot_script.h"
 
-namespace foresight::cli {
+namespace foresight::sim {
 
 namespace {
 
@@ -537,4 +538,33 @@ fs::path WriteRunReport(const fs::path& dir) {
   return out;
 }
 
-}  // namespace foresight::cli
+DerivedRunOutputs WriteDerivedRunOutputs(const fs::path& dir, bool plots) {
+  DerivedRunOutputs derived;
+  if (plots) {
+    const PlotScriptResult result = RunPlotScript("plot_timeline.py", dir, /*capture_output=*/true);
+    derived.timeline = result.written();
+    if (!result.written()) {
+      derived.notes.push_back(
+          std::string("timeline.png ") +
+          (result.status == PlotScriptResult::Status::kSkipped ? "skipped" : "failed") + ": " +
+          result.reason);
+    }
+  }
+  try {
+    WriteRunReport(dir);
+    derived.report = true;
+  } catch (const std::exception& e) {
+    derived.notes.push_back(std::string("report.html failed: ") + e.what());
+  }
+  return derived;
+}
+
+void AddDerivedRunOutputs(bool plots, RunOptions* options, DerivedRunOutputs* derived) {
+  options->after_outputs = [dir = options->out_dir, plots, derived](const RunSummary&) {
+    *derived = WriteDerivedRunOutputs(dir, plots);
+  };
+  options->derived_outputs = {"report.html"};
+  if (plots) options->derived_outputs.push_back("timeline.png");
+}
+
+}  // namespace foresight::sim

@@ -1,5 +1,5 @@
 // RunPlotScript and FindPlotScript (plot_script.h).
-#include "plot_script.h"
+#include "foresight/sim/plot_script.h"
 
 #include <sys/wait.h>
 
@@ -8,7 +8,7 @@
 
 #include "foresight/sim/share_dir.h"
 
-namespace foresight::cli {
+namespace foresight::sim {
 
 namespace {
 
@@ -37,7 +37,7 @@ std::string LastLine(const std::string& text) {
 
 std::filesystem::path FindPlotScript(const std::string& name) {
   const std::filesystem::path candidates[] = {std::filesystem::path("scripts") / name,
-                                              sim::FindShareDir("scripts") / name};
+                                              FindShareDir("scripts") / name};
   std::error_code ec;
   for (const auto& p : candidates) {
     if (std::filesystem::exists(p, ec)) return std::filesystem::absolute(p, ec);
@@ -87,4 +87,4 @@ PlotScriptResult RunPlotScript(const std::string& name, const std::filesystem::p
   return {Status::kFailed, reason};
 }
 
-}  // namespace foresight::cli
+}  // namespace foresight::sim

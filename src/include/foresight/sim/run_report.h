@@ -1,4 +1,5 @@
-// report.html of a run folder (`foresight report RUN_DIR`, and the end of every `foresight run`):
+// report.html of a run folder (`foresight report RUN_DIR`, and the end of every `foresight run` and
+// of the Python module's runs):
 // one self-contained page to look at a run: the timeline (timeline.png inlined as a data: URI),
 // the video (video.mp4 referenced relatively: inlining megabytes of base64 would make the page
 // slow to open), summary.json as tables with the unit of every number, and the scenario. No
@@ -11,8 +12,11 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
-namespace foresight::cli {
+#include "foresight/sim/run.h"
+
+namespace foresight::sim {
 
 /// The pieces every page of ours shares (report.html, sweep.html).
 std::string HtmlEscape(std::string_view s);
@@ -29,4 +33,20 @@ std::string HtmlPageEnd();
 /// JSON or not a JSON object
 std::filesystem::path WriteRunReport(const std::filesystem::path& dir);
 
-}  // namespace foresight::cli
+/// What became of the outputs a run derives from its log.csv and summary.json.
+struct DerivedRunOutputs {
+  bool timeline = false;           ///< timeline.png written
+  bool report = false;             ///< report.html written
+  std::vector<std::string> notes;  ///< one line each: a skipped or failed output
+};
+
+/// Writes dir/timeline.png (scripts/plot_timeline.py, plot_script.h; only with plots) and then
+/// dir/report.html, which inlines it. Neither fails the run: a skip or a failure is a note.
+DerivedRunOutputs WriteDerivedRunOutputs(const std::filesystem::path& dir, bool plots);
+
+/// Makes a run write them too, as `foresight run` does: sets options->after_outputs (called while
+/// the run still holds its folder; the result goes to *derived, which must outlive the run) and
+/// options->derived_outputs (their names, so a previous run's copies are replaced silently).
+void AddDerivedRunOutputs(bool plots, RunOptions* options, DerivedRunOutputs* derived);
+
+}  // namespace foresight::sim

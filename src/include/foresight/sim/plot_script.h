@@ -6,12 +6,12 @@
 #include <filesystem>
 #include <string>
 
-namespace foresight::cli {
+namespace foresight::sim {
 
 /// The interpreter the scripts are written for (a pyenv `python3` on PATH may lack matplotlib).
 inline constexpr const char* kPlotPython = "/usr/bin/python3";
 
-/// scripts/<name>: relative to the current directory, else in sim::FindShareDir("scripts") (the
+/// scripts/<name>: relative to the current directory, else in FindShareDir("scripts") (the
 /// source tree's scripts/, or <prefix>/share/foresight/scripts when installed). Empty if neither
 /// exists.
 std::filesystem::path FindPlotScript(const std::string& name);
@@ -31,4 +31,4 @@ struct PlotScriptResult {
 PlotScriptResult RunPlotScript(const std::string& name, const std::filesystem::path& dir,
                                bool capture_output);
 
-}  // namespace foresight::cli
+}  // namespace foresight::sim

@@ -1,0 +1,18 @@
+// What a model file holds, as one JSON object: `foresight info --model FILE --json` prints it and
+// the Python module's Predictor.info() returns it as a dict.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "foresight/predictor/model_file.h"
+
+namespace foresight {
+
+/// The model's configuration (representation, groups, H, F, L, M, kernel), its size (parameters
+/// as GPyTorch counts them, stored doubles), provenance (protocol, training subjects, files and
+/// windows, validation, epochs, seed, command), its root forecaster ("root": null without one)
+/// and calibration. `path` is only recorded ("model").
+nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string& path);
+
+}  // namespace foresight

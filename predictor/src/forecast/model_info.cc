@@ -1,0 +1,54 @@
+// MakeModelInfoJson (model_info.h).
+#include "foresight/predictor/model_info.h"
+
+#include "foresight/predictor/rotation.h"
+
+namespace foresight {
+
+nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string& path) {
+  const GpConfig& c = model.params.config();
+  const ModelProvenance& p = model.provenance;
+  nlohmann::json out = {
+      {"model", path},
+      {"representation", RepresentationToString(model.norm.representation)},
+      {"num_groups", model.params.num_groups()},
+      {"num_input_frames", c.input_size},
+      {"num_output_frames", c.output_size},
+      {"num_latents", c.num_latents},
+      {"num_inducing", c.num_inducing},
+      {"kernel", GpKernelToString(c.kernel) + (c.linear_term ? " + linear" : "")},
+      {"shared_inducing", c.shared_inducing},
+      {"whitened", c.whitened},
+      {"num_parameters_gpytorch", model.params.CountGpytorchParameters()},
+      {"num_stored_doubles", model.params.data().size()},
+      {"protocol", p.protocol},
+      {"training_subjects", p.training_subjects},
+      {"num_training_files", p.training_files.size()},
+      {"num_training_windows", p.num_training_windows},
+      {"validation", p.validation},
+      {"epochs", p.epochs},
+      {"best_epoch", p.best_epoch},
+      {"best_val_nll", p.best_val_nll},
+      {"train_seconds", p.train_seconds},
+      {"seed", p.seed},
+      {"command", p.command},
+  };
+  if (model.root.has_value()) {
+    const GpConfig& rc = model.root->params.config();
+    out["root"] = {{"num_past_poses", model.root->num_past_poses},
+                   {"num_inducing", rc.num_inducing},
+                   {"num_latents", rc.num_latents},
+                   {"num_stored_doubles", model.root->params.data().size()},
+                   {"variance_model", model.root->noise_a.size() > 0}};
+  } else {
+    out["root"] = nullptr;
+  }
+  out["calibration"] = {{"feature_scale", model.calibration.feature_scale},
+                        {"position_scale", model.calibration.position_scale},
+                        {"activity_edges", model.calibration.activity_edges},
+                        {"activity_position_scale", model.calibration.activity_position_scale},
+                        {"fitted_on", model.calibration.fitted_on}};
+  return out;
+}
+
+}  // namespace foresight

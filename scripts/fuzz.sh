@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Runs the libFuzzer harnesses (fuzz/) for a fixed budget each: builds them with clang into
+# build-fuzz/ (ASan + UBSan + coverage, FORESIGHT_FUZZ=ON), runs each on a scratch copy of its
+# seed corpus and regressions (nothing is written into fuzz/), prints executions and
+# coverage per harness, and exits 1 if any harness crashed, hung (10 s) or ran out of memory
+# (2 GB), keeping the input under build-fuzz/crashes/<harness>/. Without clang++ (or its
+# libFuzzer runtime) it prints why it skips and exits 0.
+# Usage: scripts/fuzz.sh [--time SECONDS] [--jobs N]
+#   --time  seconds per harness (default 20)
+#   --jobs  parallel build jobs, and fuzzing processes per harness (libFuzzer -fork) (default 1)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+seconds=20
+jobs=1
+while [ $# -gt 0 ]; do
+  case $1 in
+    --time) seconds=$2; shift 2 ;;
+    --jobs) jobs=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "fuzz.sh: unknown argument '$1' (usage: scripts/fuzz.sh [--time SECONDS] [--jobs N])" >&2
+       exit 2 ;;
+  esac
+done
+[[ $seconds =~ ^[1-9][0-9]*$ && $jobs =~ ^[1-9][0-9]*$ ]] ||
+  { echo "fuzz.sh: --time and --jobs take positive whole numbers" >&2; exit 2; }
+
+if ! command -v clang++ >/dev/null; then
+  echo "fuzz.sh: skipped: clang++ not found (Debian: clang libclang-rt-14-dev libomp-14-dev)"
+  exit 0
+fi
+if ! echo 'extern "C" int LLVMFuzzerTestOneInput(const char*, unsigned long) { return 0; }' |
+     clang++ -fsanitize=fuzzer -x c++ - -o /dev/null 2>/dev/null; then
+  echo "fuzz.sh: skipped: clang++ has no libFuzzer runtime (Debian: libclang-rt-14-dev)"
+  exit 0
+fi
+
+harnesses=(archive scenario model_file)
+start=$(date +%s)
+# Debug: no -DNDEBUG, so Eigen's and our assertions stay on; the top-level CMakeLists.txt sets
+# -O1 -g1 and the sanitizers for FORESIGHT_FUZZ.
+CXX=clang++ cmake -S . -B build-fuzz -DFORESIGHT_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug \
+  -DFORESIGHT_BUILD_TESTS=OFF -DFORESIGHT_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-fuzz -j"$jobs" --target "${harnesses[@]/%/_fuzz}" >/dev/null
+echo "fuzz.sh: built ${harnesses[*]} in build-fuzz/ ($(( $(date +%s) - start )) s)"
+
+# The harnesses write every input to a file (the readers take paths): on tmpfs when there is one,
+# 10x the executions per second of a disk.
+base=${TMPDIR:-/tmp}
+[ -d /dev/shm ] && [ -w /dev/shm ] && base=/dev/shm
+scratch=$(mktemp -d "$base/foresight-fuzz.XXXXXX")
+trap 'rm -rf "$scratch"' EXIT
+mkdir -p build-fuzz/logs
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+root=$(pwd)
+failed=()
+for name in "${harnesses[@]}"; do
+  crashes=build-fuzz/crashes/$name
+  log=build-fuzz/logs/$name.log
+  mkdir -p "$scratch/corpus/$name" "$scratch/tmp/$name" "$crashes"
+  # A copy: libFuzzer adds to and reduces the corpus it is given.
+  cp fuzz/corpus/$name/* "$scratch/corpus/$name/"
+  for f in fuzz/regressions/$name/*; do
+    if [ -f "$f" ]; then cp "$f" "$scratch/corpus/$name/regression-$(basename "$f")"; fi
+  done
+  fork=()
+  [ "$jobs" -gt 1 ] && fork=(-fork="$jobs")
+  # Run in the scratch folder with TMPDIR there: the harnesses' files (fuzz_util.h) and anything
+  # libFuzzer writes stay out of the repository, even when a crash ends the process.
+  status=0
+  (cd "$scratch/tmp/$name" &&
+     TMPDIR="$scratch/tmp/$name" "$root/build-fuzz/fuzz/${name}_fuzz" "${fork[@]}" \
+       -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+       -artifact_prefix="$root/$crashes/" -print_final_stats=1 \
+       "$scratch/corpus/$name") >"$log" 2>&1 || status=$?
+  # The last status line: "#<executions> ... cov: <edges> ft: <features> corp: ... exec/s: <n>".
+  last=$(grep -E '^#[0-9]+.*cov: ' "$log" | tail -n 1 || true)
+  if [ -n "$last" ]; then
+    echo "$last" | sed -E 's/^#([0-9]+):?[[:space:]]+([A-Z]+[[:space:]]+)?cov: ([0-9]+) ft: ([0-9]+) corp: ([0-9]+).* exec\/s: ([0-9]+).*/'"$name"': \1 executions, cov: \3 edges, ft: \4 features, corpus: \5 inputs, exec\/s: \6/'
+  else
+    echo "$name: no status line (see $log)"
+  fi
+  if [ "$status" -ne 0 ]; then
+    failed+=("$name")
+    echo "$name: FAILED (libFuzzer exit $status): $(grep -m1 -E '^(==[0-9]+== ?ERROR|SUMMARY|fuzz:)' "$log" || true)"
+    echo "$name: the input is in $crashes/ (log: $log); once fixed, keep it in fuzz/regressions/$name/"
+  fi
+done
+
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "fuzz.sh: ${#failed[@]} harness(es) failed: ${failed[*]}" >&2
+  exit 1
+fi
+echo "fuzz.sh: no crash, hang or out-of-memory in ${#harnesses[@]} harnesses x $seconds s ($(( $(date +%s) - start )) s)"
