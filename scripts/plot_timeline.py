@@ -186,6 +186,20 @@ def plot_prediction(ax, t, cols, dt, summary):
     label(ax, "time [s]", "distance [m]", title, **OUTSIDE)
 
 
+def read_json(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def read_or_exit(path, reader):
+    """reader(path); on a missing or malformed file, the error naming it and exit code 2."""
+    try:
+        return reader(path)
+    except (OSError, ValueError) as e:
+        print(f"error: {path}: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
 def read_predictions(path):
     """predictions.csv's columns (read_log's format), or None if the run wrote none."""
     if not os.path.exists(path):
@@ -250,17 +264,8 @@ def main(argv):
     run_dir = argv[1]
     log_path = os.path.join(run_dir, "log.csv")
     summary_path = os.path.join(run_dir, "summary.json")
-    try:
-        cols = read_log(log_path)
-    except (OSError, ValueError) as e:
-        print(f"error: {log_path}: {e}", file=sys.stderr)
-        return 2
-    try:
-        with open(summary_path) as f:
-            summary = json.load(f)
-    except (OSError, ValueError) as e:
-        print(f"error: {summary_path}: {e}", file=sys.stderr)
-        return 2
+    cols = read_or_exit(log_path, read_log)
+    summary = read_or_exit(summary_path, read_json)
     missing = [c for c in ("d", "S_p", "alpha", "state", "contact") if c not in cols]
     if missing:
         print(f"error: {log_path}: no column {', '.join(missing)}", file=sys.stderr)
@@ -271,12 +276,7 @@ def main(argv):
         return 2
     dt = t[1] - t[0] if len(t) > 1 else 0.01
 
-    predictions_path = os.path.join(run_dir, "predictions.csv")
-    try:
-        preds = read_predictions(predictions_path)
-    except (OSError, ValueError) as e:
-        print(f"error: {predictions_path}: {e}", file=sys.stderr)
-        return 2
+    preds = read_or_exit(os.path.join(run_dir, "predictions.csv"), read_predictions)
     if preds is not None and not preds["t"]:
         preds = None  # a run stopped before its first forecast
 

@@ -428,7 +428,17 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
 
   json header;
   try {
-    header = json::parse(text);
+    // A header is 4 levels deep. Copying a json (Get<json>) recurses once per level, so a corrupt
+    // header nested 100 000 deep would overflow the stack: refuse it while parsing.
+    constexpr int kMaxHeaderDepth = 64;
+    header = json::parse(text, [&path](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxHeaderDepth) {
+        throw InputError(
+            path, 0,
+            "bad JSON header: nested deeper than " + std::to_string(kMaxHeaderDepth) + " levels");
+      }
+      return true;
+    });
   } catch (const json::exception& e) {
     throw InputError(path, 0, std::string("bad JSON header: ") + e.what());
   }
