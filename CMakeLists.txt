@@ -12,6 +12,10 @@ endif()
 option(FORESIGHT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FORESIGHT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FORESIGHT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Unity builds of the libraries and the program (batches of 8 sources): Eigen, MuJoCo and
+# nlohmann-json headers are parsed once per batch instead of once per file, which halves their
+# build, the larger part of CI's two builds. Off for quicker rebuilds of a single edited file.
+option(FORESIGHT_UNITY_BUILD "Build the libraries and the program as unity builds" ON)
 
 add_compile_options(-Wall -Wextra)
 # Position-independent code, so that the static libraries link into shared objects (the Python

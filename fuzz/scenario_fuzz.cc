@@ -1,13 +1,12 @@
 // Fuzz harness for the scenario reader, along `foresight validate`'s path (validate_command.cc):
 // ResolveDataRoot, ReadScenario on the input as a file, ResolveModelPath when a forecaster is on
-// (loading the model is model_file_fuzz's part: the default model, 2 MB, would cost ~100 ms an
+// (loading the model is model_file_fuzz's part: the default model, 2 MB, would dominate every
 // input) and WriteScenarioYaml (`--print`); then DrawScenarioVariations, what `foresight run`
 // does next with it. The data root is a scratch one, so the recording checks run without the
 // archive: S9 and S11, every action and subaction, 601 frames of zeros (12 s, the longest seed).
 // InputError is the documented answer to a bad scenario and is caught; anything else is a defect,
 // and so is a broken promise of scenario.h: WriteScenarioYaml's output must read back to the same
 // text, and a drawn start frame must lie in its range.
-#include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <string>

@@ -20,7 +20,8 @@ function(foresight_component name)
                                                PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(foresight_${name} PUBLIC Eigen3::Eigen ${ARGN})
   # Installed and exported as Foresight::<name> (cmake/ForesightInstall.cmake).
-  set_target_properties(foresight_${name} PROPERTIES EXPORT_NAME ${name})
+  set_target_properties(foresight_${name} PROPERTIES EXPORT_NAME ${name}
+                                                     UNITY_BUILD ${FORESIGHT_UNITY_BUILD})
   add_library(foresight::${name} ALIAS foresight_${name})
   add_library(Foresight::${name} ALIAS foresight_${name})
 endfunction()

@@ -12,7 +12,8 @@ start=$(date +%s)
 # tests (issue 14), a one-node Slurm cluster for the sweep's (issue 11), pybind11 and pytest for
 # the Python module (issue 13), clang's libFuzzer for the harnesses (issue 12).
 scripts/install_packages.sh test \
-  chromium slurm-wlm munge pybind11-dev python3-dev python3-pybind11 python3-pytest python3-numpy
+  chromium slurm-wlm munge pybind11-dev python3-dev python3-pybind11 python3-pytest python3-numpy \
+  clang libclang-rt-14-dev libomp-14-dev
 scripts/setup.sh
 echo "== build (tests, benchmarks, bindings) =="
 cmake --build build -j"$jobs"
@@ -28,5 +29,8 @@ cmake --build build-asan -j"$jobs"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 ctest --test-dir build-asan --output-on-failure -j"$jobs" -LE no_sanitizer
+
+echo "== fuzzing (libFuzzer, 20 s per harness; scripts/fuzz.sh --time N for longer) =="
+scripts/fuzz.sh --time 20
 
 echo "test.sh: all suites passed in $(( $(date +%s) - start )) s"

@@ -17,7 +17,7 @@ target_compile_definitions(foresight_sim
   PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FORESIGHT_SHARE_FROM_BIN="${FORESIGHT_SHARE_FROM_BIN}"
   PUBLIC "$<BUILD_INTERFACE:FORESIGHT_MODELS_DIR=\"${CMAKE_SOURCE_DIR}/models\">"
          "$<BUILD_INTERFACE:FORESIGHT_SCENARIOS_DIR=\"${CMAKE_SOURCE_DIR}/scenarios\">")
-set_target_properties(foresight_sim PROPERTIES EXPORT_NAME sim)
+set_target_properties(foresight_sim PROPERTIES EXPORT_NAME sim UNITY_BUILD ${FORESIGHT_UNITY_BUILD})
 add_library(foresight::sim ALIAS foresight_sim)
 add_library(Foresight::sim ALIAS foresight_sim)
 
@@ -27,4 +27,5 @@ target_include_directories(foresight PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(foresight PRIVATE foresight::sim foresight::predictor CLI11::CLI11
                                         nlohmann_json::nlohmann_json)
 target_compile_definitions(foresight PRIVATE FORESIGHT_VERSION="${PROJECT_VERSION}")
-set_target_properties(foresight PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+set_target_properties(foresight PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+                                           UNITY_BUILD ${FORESIGHT_UNITY_BUILD})

@@ -12,6 +12,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/sim/plan_check.h"
 #include "foresight/sim/scene.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 
@@ -20,7 +21,6 @@ namespace {
 using internal::FromName;
 using internal::ToName;
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // Rounding slack on time comparisons [s].
 constexpr double kTimeSlack = 1e-12;
 

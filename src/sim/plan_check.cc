@@ -5,12 +5,12 @@
 #include <cmath>
 
 #include "foresight/predictor/error.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 
 namespace {
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // Rounding slack when mapping times to steps [-].
 constexpr double kStepSlack = 1e-9;
 

@@ -12,16 +12,15 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/random.h"
 #include "foresight/sim/share_dir.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr double kInf = std::numeric_limits<double>::infinity();
 // Root poses used for the root's velocity (RootMotionOptions::velocity_window): 0.2 s at 25 Hz.
 constexpr int kRootVelocityWindow = 5;
 constexpr double kHorizons[] = {0.4, 1.0, 2.0};
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 }  // namespace
 
@@ -162,7 +161,7 @@ std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupanc
 
 double CalcPredictedSeparation(std::span<const Capsule> robot,
                                const std::vector<std::vector<Capsule>>& regions) {
-  double d_min = kInf;
+  double d_min = kInfinity;
   for (const auto& step : regions) {
     for (const Capsule& r : robot) {
       for (const Capsule& h : step) d_min = std::min(d_min, CalcCapsuleDistance(r, h).distance);

@@ -17,12 +17,10 @@
 #include "foresight/sim/mujoco_eigen.h"
 #include "foresight/sim/separation.h"
 #include "foresight/sim/ssm.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Region colours in the video, one per reported horizon (0.4, 1.0, 2.0 s): green, amber, red,
 // translucent (alpha < 0.995 makes mjr_render sort them as transparent, safety.md 8.4). The
@@ -292,7 +290,7 @@ void DecorateScene(const RunState& state, mjvScene* scn) {
     std::vector<std::pair<double, Capsule>> nearest;
     for (const Capsule& c : RemoveContainedCapsules(state.out.regions_used)) {
       if (c.radius > kMaxDrawnRegionRadius) continue;
-      double d = kInf;
+      double d = kInfinity;
       for (const Capsule& r : state.sensed.robot)
         d = std::min(d, CalcCapsuleDistance(r, c).distance);
       nearest.emplace_back(d, c);
@@ -692,7 +690,7 @@ RunSummary Summarize(const RunState& state) {
     s.success = s.t_task.has_value();
   }
   s.path_time = state.trajectory.path_time();
-  s.slowdown = s.path_time > 0.0 ? s.t_end / s.path_time : kInf;
+  s.slowdown = s.path_time > 0.0 ? s.t_end / s.path_time : kInfinity;
   // Bookkeeping.
   s.mujoco_warnings = CountDataWarnings(state.scene.data()) + MujocoWarningMessageCount();
   s.video_requested = state.want_video;

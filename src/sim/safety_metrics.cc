@@ -12,12 +12,12 @@
 #include "foresight/sim/panda.h"
 #include "foresight/sim/scene.h"
 #include "json_util.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 
 namespace {
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // Below this length [m] a segment is a point (as CalcSegmentClosestPoints).
 constexpr double kDegenerateLength = 1e-12;
 

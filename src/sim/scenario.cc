@@ -801,7 +801,7 @@ Scenario ReadScenario(const std::filesystem::path& path, const std::filesystem::
 namespace {
 
 // The shortest text that reads back as the same double (to_chars), emitted as a plain scalar.
-std::string Num(double x) {
+std::string YamlNum(double x) {
   char buffer[64];
   const auto result = std::to_chars(buffer, buffer + sizeof(buffer), x);
   FORESIGHT_DEMAND(result.ec == std::errc());
@@ -809,7 +809,8 @@ std::string Num(double x) {
 }
 
 void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
-  out << YAML::Flow << YAML::BeginSeq << Num(v.x()) << Num(v.y()) << Num(v.z()) << YAML::EndSeq;
+  out << YAML::Flow << YAML::BeginSeq << YamlNum(v.x()) << YamlNum(v.y()) << YamlNum(v.z())
+      << YAML::EndSeq;
 }
 
 }  // namespace
@@ -857,23 +858,23 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::BeginMap;
   out << YAML::Key << "name" << YAML::Value << YAML::DoubleQuoted << s.name;
   out << YAML::Key << "seed" << YAML::Value << s.seed;
-  out << YAML::Key << "physics_timestep" << YAML::Value << Num(s.physics_timestep);
-  out << YAML::Key << "control_period" << YAML::Value << Num(s.control_period);
+  out << YAML::Key << "physics_timestep" << YAML::Value << YamlNum(s.physics_timestep);
+  out << YAML::Key << "control_period" << YAML::Value << YamlNum(s.control_period);
 
   out << YAML::Key << "data" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "subject" << YAML::Value << s.data.sequence.subject;
   out << YAML::Key << "action" << YAML::Value << s.data.sequence.action;
   out << YAML::Key << "subaction" << YAML::Value << s.data.sequence.subaction;
   out << YAML::Key << "start_frame" << YAML::Value << s.data.start_frame;
-  out << YAML::Key << "duration" << YAML::Value << Num(s.data.duration);
-  out << YAML::Key << "speed" << YAML::Value << Num(s.data.speed);
+  out << YAML::Key << "duration" << YAML::Value << YamlNum(s.data.duration);
+  out << YAML::Key << "speed" << YAML::Value << YamlNum(s.data.speed);
   out << YAML::Key << "mirror" << YAML::Value << s.data.mirror;
   out << YAML::EndMap;
 
   out << YAML::Key << "person" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "position" << YAML::Value;
   EmitVector(out, s.person.position);
-  out << YAML::Key << "yaw_deg" << YAML::Value << Num(s.person.yaw / kDegreesToRadians);
+  out << YAML::Key << "yaw_deg" << YAML::Value << YamlNum(s.person.yaw / kDegreesToRadians);
   out << YAML::Key << "apply_root_motion" << YAML::Value << s.person.apply_root_motion;
   out << YAML::EndMap;
 
@@ -883,9 +884,10 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "waypoints" << YAML::Value << YAML::BeginSeq;
   for (const auto& p : s.robot.waypoints) EmitVector(out, p);
   out << YAML::EndSeq;
-  out << YAML::Key << "joint_speed_fraction" << YAML::Value << Num(s.robot.joint_speed_fraction);
+  out << YAML::Key << "joint_speed_fraction" << YAML::Value
+      << YamlNum(s.robot.joint_speed_fraction);
   out << YAML::Key << "profile" << YAML::Value << SegmentProfileToString(s.robot.profile);
-  out << YAML::Key << "dwell_time" << YAML::Value << Num(s.robot.dwell_time);
+  out << YAML::Key << "dwell_time" << YAML::Value << YamlNum(s.robot.dwell_time);
   out << YAML::EndMap;
 
   out << YAML::Key << "controller" << YAML::Value << YAML::BeginMap;
@@ -895,14 +897,14 @@ std::string WriteScenarioYaml(const Scenario& s) {
       << HumanSpeedRuleToString(ssm.human_speed_rule);
   out << YAML::Key << "scaling_law" << YAML::Value << ScalingLawToString(ssm.scaling_law);
   for (const std::string& key : kSsmDoubleKeys) {
-    out << YAML::Key << key << YAML::Value << Num(*SsmField(&ssm, key));
+    out << YAML::Key << key << YAML::Value << YamlNum(*SsmField(&ssm, key));
   }
   PredictiveOptions predictive = s.controller.predictive;
   out << YAML::Key << "iso_floor" << YAML::Value << predictive.iso_floor;
   out << YAML::Key << "reroute" << YAML::Value << predictive.reroute;
   out << YAML::Key << "reroute_max_candidates" << YAML::Value << predictive.reroute_max_candidates;
   for (const std::string& key : kPredictiveDoubleKeys) {
-    out << YAML::Key << key << YAML::Value << Num(*PredictiveField(&predictive, key));
+    out << YAML::Key << key << YAML::Value << YamlNum(*PredictiveField(&predictive, key));
   }
   out << YAML::EndMap;
 
@@ -911,7 +913,7 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "camera" << YAML::Value << s.recording.camera;
   out << YAML::Key << "width" << YAML::Value << s.recording.width;
   out << YAML::Key << "height" << YAML::Value << s.recording.height;
-  out << YAML::Key << "fps" << YAML::Value << Num(s.recording.fps);
+  out << YAML::Key << "fps" << YAML::Value << YamlNum(s.recording.fps);
   out << YAML::Key << "overlay" << YAML::Value << s.recording.overlay;
   out << YAML::Key << "regions" << YAML::Value << s.recording.regions;
   out << YAML::EndMap;
@@ -922,28 +924,28 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "occupancy" << YAML::Value << s.predictor.occupancy;
   out << YAML::Key << "samples" << YAML::Value << s.predictor.samples;
   out << YAML::Key << "sampling" << YAML::Value << SamplingModeToString(s.predictor.sampling);
-  out << YAML::Key << "update_period" << YAML::Value << Num(s.predictor.update_period);
-  out << YAML::Key << "kappa" << YAML::Value << Num(s.predictor.kappa);
+  out << YAML::Key << "update_period" << YAML::Value << YamlNum(s.predictor.update_period);
+  out << YAML::Key << "kappa" << YAML::Value << YamlNum(s.predictor.kappa);
   out << YAML::Key << "root_motion" << YAML::Value << s.predictor.root_motion;
   out << YAML::Key << "root_model" << YAML::Value << s.predictor.root_model;
   out << YAML::Key << "root_acceleration_sd" << YAML::Value
-      << Num(s.predictor.root_acceleration_sd);
+      << YamlNum(s.predictor.root_acceleration_sd);
   out << YAML::Key << "calibration" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (double c : s.predictor.calibration) out << Num(c);
+  for (double c : s.predictor.calibration) out << YamlNum(c);
   out << YAML::EndSeq;
   out << YAML::EndMap;
 
   out << YAML::Key << "sensing" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "latency" << YAML::Value << Num(s.sensing.latency);
-  out << YAML::Key << "dropout" << YAML::Value << Num(s.sensing.dropout);
+  out << YAML::Key << "latency" << YAML::Value << YamlNum(s.sensing.latency);
+  out << YAML::Key << "dropout" << YAML::Value << YamlNum(s.sensing.dropout);
   out << YAML::EndMap;
 
   const ScenarioVariations& vary = s.vary;
   if (!vary.empty()) {
     auto range = [&](const char* key, const std::optional<DrawRange>& r, double scale) {
       if (!r) return;
-      out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << Num(r->lo * scale)
-          << Num(r->hi * scale) << YAML::EndSeq;
+      out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq
+          << YamlNum(r->lo * scale) << YamlNum(r->hi * scale) << YAML::EndSeq;
     };
     out << YAML::Key << "vary" << YAML::Value << YAML::BeginMap;
     if (!vary.clips.empty()) {
@@ -960,7 +962,7 @@ std::string WriteScenarioYaml(const Scenario& s) {
     range("position_y", vary.position_y, 1.0);
     range("yaw_deg", vary.yaw, 1.0 / kDegreesToRadians);
     range("speed", vary.speed, 1.0);
-    if (vary.mirror) out << YAML::Key << "mirror" << YAML::Value << Num(*vary.mirror);
+    if (vary.mirror) out << YAML::Key << "mirror" << YAML::Value << YamlNum(*vary.mirror);
     out << YAML::EndMap;
   }
 

@@ -9,12 +9,12 @@
 
 #include "enum_names.h"
 #include "foresight/predictor/error.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 
 namespace {
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // Slack for S_p(alpha v) <= d after rounding [m].
 constexpr double kSeparationSlack = 1e-12;
 constexpr int kBisectionIterations = 60;

@@ -15,14 +15,13 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
 #include "foresight/sim/controller.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A column of sweep.csv and where summary.json keeps it.
 struct Column {
@@ -113,7 +112,7 @@ std::string CsvField(const std::string& s) {
   return out + "\"";
 }
 
-std::string Num(double v, int digits = 3) {
+std::string Fixed(double v, int digits = 3) {
   if (!std::isfinite(v)) return "-";
   char text[64];
   std::snprintf(text, sizeof(text), "%.*f", digits, v);
@@ -452,7 +451,7 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
       const int i = ColumnIndex(t.first);
       double sum = 0.0;
       for (const SweepRow* r : mine) sum += std::isfinite(r->values[i]) ? r->values[i] : 0.0;
-      md << " " << Num(sum, 0) << " |";
+      md << " " << Fixed(sum, 0) << " |";
     }
     for (const auto& m : means) {
       const int i = ColumnIndex(m.first);
@@ -462,7 +461,8 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
       if (mi.count == 0) {
         md << " - |";
       } else {
-        md << " " << Num(mi.mean, 2) << " [" << Num(mi.lo, 2) << ", " << Num(mi.hi, 2) << "] |";
+        md << " " << Fixed(mi.mean, 2) << " [" << Fixed(mi.lo, 2) << ", " << Fixed(mi.hi, 2)
+           << "] |";
       }
     }
     md << "\n";
@@ -486,16 +486,16 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
       const std::vector<double>& o = run->values;
       std::string what;
       if (g[cycles] < o[cycles])
-        what += "fewer cycles (" + Num(g[cycles], 0) + " vs " + Num(o[cycles], 0) + ")";
+        what += "fewer cycles (" + Fixed(g[cycles], 0) + " vs " + Fixed(o[cycles], 0) + ")";
       if (g[contacts] > o[contacts])
-        what += std::string(what.empty() ? "" : "; ") + "more contacts (" + Num(g[contacts], 0) +
-                " vs " + Num(o[contacts], 0) + ")";
+        what += std::string(what.empty() ? "" : "; ") + "more contacts (" + Fixed(g[contacts], 0) +
+                " vs " + Fixed(o[contacts], 0) + ")";
       if (g[unsafe] > o[unsafe] + 1e-9)
-        what += std::string(what.empty() ? "" : "; ") + "longer t_unsafe (" + Num(g[unsafe], 2) +
-                " vs " + Num(o[unsafe], 2) + " s)";
+        what += std::string(what.empty() ? "" : "; ") + "longer t_unsafe (" + Fixed(g[unsafe], 2) +
+                " vs " + Fixed(o[unsafe], 2) + " s)";
       if (g[moving] > o[moving] + 1e-9)
         what += std::string(what.empty() ? "" : "; ") + "longer t_violation_moving (" +
-                Num(g[moving], 2) + " vs " + Num(o[moving], 2) + " s)";
+                Fixed(g[moving], 2) + " vs " + Fixed(o[moving], 2) + " s)";
       if (!what.empty()) {
         losses.push_back("| " + key.first + " | " + std::to_string(key.second) + " | " + mode +
                          " | " + what + " |");

@@ -7,12 +7,12 @@
 #include <sstream>
 
 #include "foresight/predictor/error.h"
+#include "numeric.h"
 
 namespace foresight::sim {
 
 namespace {
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // Peak |sigma'| and |sigma''| of the rest-to-rest quintic 10 u^3 - 15 u^4 + 6 u^5 on [0, 1].
 constexpr double kQuinticPeakRate = 1.875;
 const double kQuinticPeakAcceleration = 10.0 / std::sqrt(3.0);

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <string_view>
+#include <type_traits>
+#include <utility>
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
@@ -45,11 +47,33 @@ json VectorToJson(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+// nlohmann converts any number to an integer type with a cast: 1e99 is undefined behaviour, and
+// 1.5 or -1 (a seed) silently become 1 and 2^64 - 1. So an integer field must hold an integer
+// that fits.
+template <typename T>
+bool IsIntegerOf(const json& v) {
+  if (v.is_number_unsigned()) return std::in_range<T>(v.get<std::uint64_t>());
+  if (v.is_number_integer()) return std::in_range<T>(v.get<std::int64_t>());
+  return false;
+}
+
 // Reads field `key` of object `j` as T, naming the file and the key path on any mismatch.
 template <typename T>
 T Get(const json& j, const char* key, const std::filesystem::path& path, const std::string& where) {
   const std::string name = where.empty() ? key : where + "." + key;
   if (!j.is_object() || !j.contains(key)) throw InputError(path, 0, "missing field '" + name + "'");
+  const json& v = j.at(key);
+  bool integers = true;
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) integers = IsIntegerOf<T>(v);
+  if constexpr (std::is_same_v<T, std::vector<int>>) {
+    integers = !v.is_array() || std::all_of(v.begin(), v.end(), IsIntegerOf<int>);
+  }
+  if (!integers) {
+    std::string value = v.dump();
+    if (value.size() > 40) value = value.substr(0, 40) + "...";
+    throw InputError(path, 0,
+                     "field '" + name + "' must hold whole numbers in range, found " + value);
+  }
   try {
     return j.at(key).get<T>();
   } catch (const json::exception&) {
