@@ -7,7 +7,7 @@
 #    fuzz_<name>, which runs it on corpus/<name>/ (the seeds) and regressions/<name>/ (every input
 #    that once crashed the harness); under ASan and UBSan in build-asan/.
 # corpus/model_file/ holds small models written by SavePredictorModel (1 group, H = F = 2, M = 2;
-# one with a root model and activity bins), not trained ones.
+# one with a root model and activity bins; one re-labelled as format version 1), not trained ones.
 set(deps_archive foresight::motion)
 set(deps_scenario foresight::sim)
 set(deps_model_file foresight::forecast ZLIB::ZLIB)

@@ -7,7 +7,7 @@
 # libFuzzer runtime) it prints why it skips and exits 0.
 # Usage: scripts/fuzz.sh [--time SECONDS] [--jobs N]
 #   --time  seconds per harness (default 20)
-#   --jobs  parallel build jobs, and fuzzing processes per harness (libFuzzer -fork) (default 1)
+#   --jobs  fuzzing processes per harness (libFuzzer -fork) (default 1); the build uses nproc
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,9 +39,15 @@ harnesses=(archive scenario model_file)
 start=$(date +%s)
 # Debug: no -DNDEBUG, so Eigen's and our assertions stay on; the top-level CMakeLists.txt sets
 # -O1 -g1 and the sanitizers for FORESIGHT_FUZZ.
-CXX=clang++ cmake -S . -B build-fuzz -DFORESIGHT_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug \
-  -DFORESIGHT_BUILD_TESTS=OFF -DFORESIGHT_BUILD_BENCHMARKS=OFF >/dev/null
-cmake --build build-fuzz -j"$jobs" --target "${harnesses[@]/%/_fuzz}" >/dev/null
+mkdir -p build-fuzz/logs
+if ! { CXX=clang++ cmake -S . -B build-fuzz -DFORESIGHT_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug \
+         -DFORESIGHT_BUILD_TESTS=OFF -DFORESIGHT_BUILD_BENCHMARKS=OFF &&
+       cmake --build build-fuzz -j"$(nproc 2>/dev/null || echo 2)" \
+         --target "${harnesses[@]/%/_fuzz}"; } >build-fuzz/logs/build.log 2>&1; then
+  tail -n 30 build-fuzz/logs/build.log >&2
+  echo "fuzz.sh: the build failed (log: build-fuzz/logs/build.log)" >&2
+  exit 1
+fi
 echo "fuzz.sh: built ${harnesses[*]} in build-fuzz/ ($(( $(date +%s) - start )) s)"
 
 # The harnesses write every input to a file (the readers take paths): on tmpfs when there is one,
@@ -50,7 +56,6 @@ base=${TMPDIR:-/tmp}
 [ -d /dev/shm ] && [ -w /dev/shm ] && base=/dev/shm
 scratch=$(mktemp -d "$base/foresight-fuzz.XXXXXX")
 trap 'rm -rf "$scratch"' EXIT
-mkdir -p build-fuzz/logs
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 root=$(pwd)
