@@ -38,11 +38,10 @@ fi
 harnesses=(archive scenario model_file)
 start=$(date +%s)
 # Debug: no -DNDEBUG, so Eigen's and our assertions stay on; the top-level CMakeLists.txt sets
-# -O1 -g1 and the sanitizers for FORESIGHT_FUZZ. No unity build: the harnesses were checked with
-# clang file by file, and coverage per source file reads better.
+# -O1 -g1 and the sanitizers for FORESIGHT_FUZZ.
 mkdir -p build-fuzz/logs
 if ! { CXX=clang++ cmake -S . -B build-fuzz -DFORESIGHT_FUZZ=ON -DCMAKE_BUILD_TYPE=Debug \
-         -DFORESIGHT_BUILD_TESTS=OFF -DFORESIGHT_BUILD_BENCHMARKS=OFF -DFORESIGHT_UNITY_BUILD=OFF &&
+         -DFORESIGHT_BUILD_TESTS=OFF -DFORESIGHT_BUILD_BENCHMARKS=OFF &&
        cmake --build build-fuzz -j"$(nproc 2>/dev/null || echo 2)" \
          --target "${harnesses[@]/%/_fuzz}"; } >build-fuzz/logs/build.log 2>&1; then
   tail -n 30 build-fuzz/logs/build.log >&2
