@@ -279,16 +279,9 @@ PredictionMetrics::PredictionMetrics(const PredictorOptions& options, std::strin
     m.step = static_cast<int>(std::lround(h / HumanReplay::kKeyframeDt));
     summary_.horizons.push_back(m);
   }
-  const size_t n = summary_.horizons.size();
-  covered_.assign(n, 0.0);
-  error_sum_.assign(n, 0.0);
-  radius_sum_.assign(n, 0.0);
-  joints_counted_.assign(n, 0);
 }
 
 void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& replay, double t) {
-  ++summary_.num_updates;
-  latencies_ms_.push_back(update.latency_ms);
   const size_t n = summary_.horizons.size();
   UpdateRecord record{t,
                       update.t_observed,
@@ -298,7 +291,7 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
                       std::vector<double>(n, kNaN)};
   const auto& joints = PartJoints();
   for (size_t h = 0; h < n; ++h) {
-    HorizonMetrics& m = summary_.horizons[h];
+    const HorizonMetrics& m = summary_.horizons[h];
     if (update.t_observed + m.horizon > duration_ + 1e-9) continue;
     if (m.step > update.occupancy_W.num_steps()) continue;
     const int truth_keyframe = update.keyframe + m.step;
@@ -315,13 +308,8 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
     double radius = 0.0;
     for (const Capsule& c : update.regions[m.step - 1]) radius += c.radius;
     radius /= static_cast<double>(update.regions[m.step - 1].size());
-    covered_[h] += covered;
-    error_sum_[h] += error_sum;
-    joints_counted_[h] += static_cast<long>(joints.size());
-    radius_sum_[h] += radius;
-    ++m.num_updates;
-    record.coverage[h] = covered / static_cast<double>(joints.size());
-    record.mpjpe[h] = error_sum / static_cast<double>(joints.size());
+    record.covered[h] = covered;
+    record.error_sum[h] = error_sum;
     record.radius[h] = radius;
   }
   records_.push_back(std::move(record));
@@ -335,6 +323,7 @@ std::string PredictionMetrics::FormatCsv() const {
     for (const char* name : {"coverage_", "mpjpe_", "radius_"}) out += std::string(",") + name + h;
   }
   out += "\n";
+  const double num_joints = static_cast<double>(PartJoints().size());
   char field[32];
   const auto add = [&](double v, const char* format) {
     if (std::isfinite(v)) {
@@ -348,11 +337,11 @@ std::string PredictionMetrics::FormatCsv() const {
     add(r.t_observed, "%.3f");
     out += ',';
     add(r.latency_ms, "%.3f");
-    for (size_t h = 0; h < r.coverage.size(); ++h) {
+    for (size_t h = 0; h < r.radius.size(); ++h) {
       out += ',';
-      add(r.coverage[h], "%.6g");
+      add(r.covered[h] / num_joints, "%.6g");
       out += ',';
-      add(r.mpjpe[h], "%.6g");
+      add(r.error_sum[h] / num_joints, "%.6g");
       out += ',';
       add(r.radius[h], "%.6g");
     }
@@ -363,20 +352,31 @@ std::string PredictionMetrics::FormatCsv() const {
 
 PredictionSummary PredictionMetrics::Summary() const {
   PredictionSummary s = summary_;
-  if (!latencies_ms_.empty()) {
-    std::vector<double> sorted = latencies_ms_;
+  s.num_updates = static_cast<int>(records_.size());
+  if (!records_.empty()) {
+    std::vector<double> sorted;
+    for (const UpdateRecord& r : records_) sorted.push_back(r.latency_ms);
     std::sort(sorted.begin(), sorted.end());
     const size_t n = sorted.size();
     s.latency_ms_mean = std::accumulate(sorted.begin(), sorted.end(), 0.0) / n;
     s.latency_ms_median = n % 2 == 1 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
     s.latency_ms_max = sorted.back();
   }
+  const double num_joints = static_cast<double>(PartJoints().size());
   for (size_t h = 0; h < s.horizons.size(); ++h) {
     HorizonMetrics& m = s.horizons[h];
+    double covered = 0.0, error_sum = 0.0, radius_sum = 0.0;
+    for (const UpdateRecord& r : records_) {
+      if (std::isnan(r.radius[h])) continue;
+      covered += r.covered[h];
+      error_sum += r.error_sum[h];
+      radius_sum += r.radius[h];
+      ++m.num_updates;
+    }
     if (m.num_updates == 0) continue;
-    m.coverage = covered_[h] / joints_counted_[h];
-    m.mpjpe = error_sum_[h] / joints_counted_[h];
-    m.region_radius_mean = radius_sum_[h] / m.num_updates;
+    m.coverage = covered / (num_joints * m.num_updates);
+    m.mpjpe = error_sum / (num_joints * m.num_updates);
+    m.region_radius_mean = radius_sum / m.num_updates;
   }
   return s;
 }

@@ -255,7 +255,7 @@ void CheckRecording(const Reader& r, const YAML::Mark& clip_mark, const YAML::Ma
     r.Fail(clip_mark, "recording " + sequence.ToString() + " (" + clip_keys + ") not found under " +
                           (data_root / "dataset").string());
   }
-  const int num_frames = ReplayedFrameCount(ReadMotion(data_root, sequence).num_frames(), speed);
+  const int num_frames = WarpedFrameCount(ReadMotion(data_root, sequence).num_frames(), speed);
   const int num_keyframes = static_cast<int>(std::ceil(duration / kReplayKeyframeDt - 1e-9)) + 1;
   const long long last_frame = start_frame + 2LL * (num_keyframes - 1);
   if (last_frame >= num_frames) {
@@ -814,12 +814,6 @@ void EmitVector(YAML::Emitter& out, const Eigen::Vector3d& v) {
 }
 
 }  // namespace
-
-int ReplayedFrameCount(int num_frames, double speed) {
-  if (num_frames <= 0) return 0;
-  return speed == 1.0 ? num_frames
-                      : static_cast<int>(std::floor((num_frames - 1) / speed + 1e-9)) + 1;
-}
 
 Motion ReplayedMotion(Motion clip, const DataSourceOptions& data) {
   if (data.mirror) clip = MirrorMotion(clip);

@@ -43,7 +43,7 @@ Motion WarpMotion(const Motion& motion, double speed) {
   Motion out;
   out.id = motion.id;
   out.fps = motion.fps;
-  const int n = static_cast<int>(std::floor((T - 1) / speed + 1e-9)) + 1;
+  const int n = WarpedFrameCount(T, speed);
   out.values.resize(motion.values.rows(), n);
   out.values.col(0) = motion.values.col(0);  // its increment refers to the frame before the clip
   Eigen::Quaterniond G_prev = G[0];
@@ -74,6 +74,12 @@ Motion WarpMotion(const Motion& motion, double speed) {
     P_prev = P_i;
   }
   return out;
+}
+
+int WarpedFrameCount(int num_frames, double speed) {
+  if (num_frames <= 0) return 0;
+  return speed == 1.0 ? num_frames
+                      : static_cast<int>(std::floor((num_frames - 1) / speed + 1e-9)) + 1;
 }
 
 Motion MirrorMotion(const Motion& motion) {

@@ -14,6 +14,8 @@ namespace foresight {
 /// joint positions follow the recording's path at warped times; a frame falling on an archive
 /// frame is copied exactly. @throws std::invalid_argument unless speed is in [0.25, 4]
 Motion WarpMotion(const Motion& motion, double speed);
+/// The number of frames WarpMotion gives a clip of num_frames frames (num_frames at speed 1).
+int WarpedFrameCount(int num_frames, double speed);
 
 /// The clip mirrored in the skeleton's sagittal plane (x = 0 of the archive's root frame, where
 /// the left and right hips sit at x = +-0.133 m): left and right joints swap, every rotation R

@@ -196,18 +196,17 @@ class PredictionMetrics {
   std::string FormatCsv() const;
 
  private:
-  /// One update's numbers for predictions.csv (NaN: not counted at that horizon).
+  /// One update: the rows of predictions.csv, and what Summary() totals (NaN: not counted at
+  /// that horizon).
   struct UpdateRecord {
     double t = 0.0, t_observed = 0.0, latency_ms = 0.0;
-    std::vector<double> coverage, mpjpe, radius;  ///< per horizon
+    std::vector<double> covered, error_sum, radius;  ///< per horizon: joints inside, sum of
+                                                     ///< their errors [m], mean radius [m]
   };
 
-  PredictionSummary summary_;
+  PredictionSummary summary_;  ///< the options; the numbers come from records_
   std::vector<UpdateRecord> records_;
   double duration_ = 0.0;
-  std::vector<double> latencies_ms_;
-  std::vector<double> covered_, error_sum_, radius_sum_;  ///< per horizon
-  std::vector<long> joints_counted_;                      ///< per horizon
   mutable HumanPose truth_;
 };
 

@@ -95,8 +95,6 @@ struct DataSourceOptions {
 inline constexpr double kMinReplaySpeed = 0.25;
 inline constexpr double kMaxReplaySpeed = 4.0;
 
-/// The frames of a clip of num_frames archive frames replayed at speed (WarpMotion).
-int ReplayedFrameCount(int num_frames, double speed);
 /// The recording a run replays: the archive clip mirrored (data.mirror), then time-warped
 /// (data.speed); the clip itself when neither is set.
 Motion ReplayedMotion(Motion clip, const DataSourceOptions& data);
