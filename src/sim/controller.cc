@@ -65,6 +65,7 @@ bool PredictiveOptions::IsValid(std::string* error) const {
   if (!(in(check_horizon, 0.0, 2.0) && check_horizon > 0.0)) {
     return fail("check_horizon", check_horizon, "in (0, 2]");
   }
+  if (!in(stop_hold, 0.0, 2.0)) return fail("stop_hold", stop_hold, "in [0, 2]");
   if (!(in(max_prediction_age, 0.0, 1.0) && max_prediction_age > 0.0)) {
     return fail("max_prediction_age", max_prediction_age, "in (0, 1]");
   }

@@ -29,7 +29,7 @@ PlanCheckOptions PlanCheckOptions::From(const SsmOptions& ssm,
   o.human_uncertainty = ssm.human_uncertainty;
   o.human_speed = MaxHumanSpeed(ssm);
   o.check_horizon = predictive.check_horizon;
-  o.hold_time = ssm.resume_delay;
+  o.hold_time = predictive.stop_hold;
   return o;
 }
 

@@ -364,6 +364,8 @@ struct ClosedLoopResult {
   double alpha_min = 1.0;
   double t_first_slowdown = std::numeric_limits<double>::infinity();
   double min_distance_to_hand = std::numeric_limits<double>::infinity();
+  /// The same over the steps where the robot moved (path speed > 0 after the step).
+  double min_distance_to_hand_moving = std::numeric_limits<double>::infinity();
   std::vector<ControllerState> states;
   int cycles = 0;
   std::vector<StopEvent> stops;
@@ -394,8 +396,11 @@ ClosedLoopResult RunClosedLoop(ControllerOptions options, const Script& where, d
       const std::vector<Capsule> hand = {Capsule{*p, *p, 0.1}};
       std::vector<Capsule> robot;
       plan.CalcCapsules(task.trajectory.path_time(), &robot);
-      result.min_distance_to_hand =
-          std::min(result.min_distance_to_hand, CalcMinSeparation(robot, hand).min_separation);
+      const double d = CalcMinSeparation(robot, hand).min_separation;
+      result.min_distance_to_hand = std::min(result.min_distance_to_hand, d);
+      if (alpha > 0.0) {
+        result.min_distance_to_hand_moving = std::min(result.min_distance_to_hand_moving, d);
+      }
     }
   }
   result.path_time = task.trajectory.path_time();
@@ -405,10 +410,11 @@ ClosedLoopResult RunClosedLoop(ControllerOptions options, const Script& where, d
   return result;
 }
 
-ControllerOptions Predictive(bool reroute = false) {
+ControllerOptions Predictive(bool reroute = false, double stop_hold = 0.0) {
   ControllerOptions options;
   options.mode = ControllerMode::kOracle;
   options.predictive.reroute = reroute;
+  options.predictive.stop_hold = stop_hold;
   return options;
 }
 
@@ -427,20 +433,29 @@ TEST(PredictiveControllerTest, NobodyNearMeansFullSpeed) {
 }
 
 // A hand that will be on the path from t = 1 s (where the nominal plan passes at 1.2 s): the
-// forecast shows it coming, so the robot slows before t = 1 s and never touches it. The same
-// hand 0.75 m beside the path (on the person's side of the table) changes nothing.
+// forecast shows it coming, so the robot slows before t = 1 s and never moves into it. With
+// safety.md 3.4's window (stop_hold 0) the robot may stand still where the hand then arrives:
+// the person reaches a stopped robot, which SSM allows; with the window held open for 0.3 s it
+// stops short of the hand. The same hand 0.75 m beside the path (on the person's side of the
+// table) changes nothing.
 TEST(PredictiveControllerTest, SlowsOrStopsInTimeForARegionOnThePathNotBesideIt) {
   const Vector3d on_path = PlannedTcp(1.2);
   const Script blocking = [&](double t) -> std::optional<Vector3d> {
     if (t < 1.0) return std::nullopt;
     return on_path;
   };
-  const ClosedLoopResult r = RunClosedLoop(Predictive(), blocking, 3.0);
-  EXPECT_LT(r.t_first_slowdown, 1.0);  // anticipated
-  EXPECT_GT(r.min_distance_to_hand, 0.0);
-  EXPECT_LT(r.path_time, 1.2);  // it never got where the hand is
-  ASSERT_FALSE(r.stops.empty());
-  EXPECT_EQ(r.stops[0].cause, StopCause::kPredictedNoAlternative);
+  for (const double hold : {0.0, 0.3}) {
+    SCOPED_TRACE("stop_hold " + std::to_string(hold));
+    const ClosedLoopResult r = RunClosedLoop(Predictive(false, hold), blocking, 3.0);
+    EXPECT_LT(r.t_first_slowdown, 1.0);  // anticipated
+    EXPECT_GT(r.min_distance_to_hand_moving, 0.0);
+    if (hold > 0.0) {
+      EXPECT_GT(r.min_distance_to_hand, 0.0);
+    }
+    EXPECT_LT(r.path_time, 1.2);  // it never got where the hand is
+    ASSERT_FALSE(r.stops.empty());
+    EXPECT_EQ(r.stops[0].cause, StopCause::kPredictedNoAlternative);
+  }
 
   const Vector3d beside = on_path + Vector3d(0.75, 0.0, 0.0);
   const ClosedLoopResult b = RunClosedLoop(
@@ -484,7 +499,7 @@ TEST(PredictiveControllerTest, StateMachineOnAScriptedVisit) {
   }
   EXPECT_LT(*r.stops.back().t_resume, 2.5 + 0.4);
   EXPECT_EQ(r.states.back(), ControllerState::kNominal);
-  EXPECT_GT(r.min_distance_to_hand, 0.0);
+  EXPECT_GT(r.min_distance_to_hand_moving, 0.0);
 }
 
 // A person standing 0.4 m from the path: ISO's worst-case 2 m/s keeps the reactive robot

@@ -197,14 +197,15 @@ robot: {waypoints: [[0.45, 0.25, 0.85], [0.45, -0.25, 0.85]]}
 }
 
 TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
-  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
-            "12:3: unknown key 'reaction_tme' in controller (known keys: mode, human_speed_rule, "
-            "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
-            "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
-            "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
-            "resume_margin, resume_alpha, check_horizon, max_prediction_age, reroute_alpha, "
-            "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
-            "reroute_lift, reroute_shift)");
+  EXPECT_EQ(
+      ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
+      "12:3: unknown key 'reaction_tme' in controller (known keys: mode, human_speed_rule, "
+      "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
+      "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
+      "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
+      "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
+      "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
+      "reroute_lift, reroute_shift)");
   EXPECT_EQ(
       ErrorOf(std::string(kMinimal) + "sede: 3\n"),
       "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
@@ -245,14 +246,15 @@ person:
   position: [1.0, 0.0]
 )";
   EXPECT_EQ(ErrorOf(bad_vector), "6:13: 'person.position' must be a list of 3 numbers [x, y, z]");
-  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
-            "11:13: 'controller' must be a mapping of keys (known keys: mode, human_speed_rule, "
-            "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
-            "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
-            "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
-            "resume_margin, resume_alpha, check_horizon, max_prediction_age, reroute_alpha, "
-            "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
-            "reroute_lift, reroute_shift)");
+  EXPECT_EQ(
+      ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
+      "11:13: 'controller' must be a mapping of keys (known keys: mode, human_speed_rule, "
+      "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
+      "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
+      "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
+      "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
+      "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
+      "reroute_lift, reroute_shift)");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  mode: predictive\n"),
             "12:9: 'controller.mode' = 'predictive'; must be one of none, reactive, "
             "constant_velocity, gp, oracle");
@@ -486,6 +488,7 @@ TEST(ScenarioTest, PredictiveControllerKeysAndCalibration) {
   const Scenario s = ParseScenario(std::string(kMinimal) + R"(controller:
   mode: oracle
   check_horizon: 0.3
+  stop_hold: 0.25
   iso_floor: true
   reroute: false
   reroute_max_candidates: 2
@@ -501,10 +504,13 @@ predictor:
   EXPECT_EQ(s.predictor.calibration, std::vector<double>{1.5});
   const Scenario back = ParseScenario(WriteScenarioYaml(s), "back.yaml");
   EXPECT_EQ(back.controller.predictive.check_horizon, 0.3);
+  EXPECT_EQ(back.controller.predictive.stop_hold, 0.25);
   EXPECT_TRUE(back.controller.predictive.iso_floor);
   EXPECT_EQ(back.predictor.calibration, std::vector<double>{1.5});
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  check_horizon: 3\n"),
             "12:18: 'controller.check_horizon' = 3 is out of range; must be in (0, 2]");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  stop_hold: -0.1\n"),
+            "12:14: 'controller.stop_hold' = -0.1 is out of range; must be in [0, 2]");
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "predictor:\n  calibration: [1, 0.5]\n"),
             "12:20: 'predictor.calibration[1]' = 0.5 is out of range; must be in [1, 10]");
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "predictor:\n  calibration: [1, 1, 1]\n"),

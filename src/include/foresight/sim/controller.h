@@ -79,6 +79,13 @@ struct PredictiveOptions {
   /// slowdowns 4.6 / never moved / 773 at 1.0 s against 2.0 / 15 / 23 at 0.08 s (README).
   /// Default: two forecast updates (0.08 s).
   double check_horizon = 0.08;
+  /// How long each stop window of 3.4 stays open past the robot's standstill [s], [0, 2].
+  /// safety.md 3.4's window ends at standstill (0): a stopped robot is what SSM allows the person
+  /// to approach (its time counts as t_intrusion_stopped, not as unsafe). Holding the window open
+  /// for the resume delay (0.3 s) keeps a robot from stopping where a region arrives a moment
+  /// later, but it also reaches 0.3 s further into the forecast: beside a standing person it
+  /// held the robot for good (shared_table's slowdown 22 against 2.3 with 0; README).
+  double stop_hold = 0.0;
   /// True: alpha = min(ISO alpha_now, alpha_pred) (ISO compliance plus anticipation, 4.3).
   bool iso_floor = false;
   /// A forecast whose newest observation is older than this is stale (3.3: 2 frames) [s].

@@ -13,12 +13,13 @@
 // which is no bound for a turning link: another of its points can close in faster). The stop is the
 // one the trajectory executes (safety.md 6; ISO's S_s "measured along the planned path", 2.1):
 // alpha falls linearly at the stop model's rate, so T_s,k = alpha_k / rate (the smaller rate of the
-// braking's start and end) and a point covers v T_r + v T_s,k / 2 until it is still. T_hold
-// (the resume delay) keeps the window open while the stopped robot is held: without it a robot
-// that slowed into a place the forecast shows the person reaching a moment later would stop
-// there and be unable to leave (a closed-loop test had the robot park inside a hand's region).
+// braking's start and end) and a point covers v T_r + v T_s,k / 2 until it is still.
 // This is the executed braking, not ISO's Cartesian a_s fallback of 2.5 m/s^2, which for the
-// Panda at full speed overestimates the stop 2x (T_s 0.6 s against 0.3 s).
+// Panda at full speed overestimates the stop 2x (T_s 0.6 s against 0.3 s). T_hold
+// (PredictiveOptions::stop_hold, 0 by default as in safety.md 3.4) would keep the window open
+// while the stopped robot is held, so that it never stops where a region arrives a moment
+// later; it is off because a stopped robot is what SSM lets the person approach, and the extra
+// look-ahead into the forecast held the robot beside a standing person for good.
 //
 // Taking the union of the regions over W_k replaces ISO's S_h: where the person can be during
 // the stop is already inside the predicted regions. The first failing k gives the predicted
@@ -53,10 +54,8 @@ struct PlanCheckOptions {
   double human_uncertainty = 0.02;  ///< [Z_d] added to the observed pose's radii [m]
   double human_speed = 2.0;         ///< [v_h] growth past the last predicted step [m/s]
   double check_horizon = 1.0;       ///< samples t_k within [t_now, t_now + this] [s]
-  /// How long a stopped robot stays where it stopped before it may move again (the resume
-  /// delay of safety.md 6) [s]: the stop window is extended by it, since a held robot cannot
-  /// get out of the way of a region that arrives while it is held.
-  double hold_time = 0.3;
+  /// The stop window's extension past standstill (PredictiveOptions::stop_hold) [s].
+  double hold_time = 0.0;
   /// Bisection steps between the largest passing and the smallest failing candidate (0: the
   /// candidates of 4.2 only).
   int refine_steps = 3;
