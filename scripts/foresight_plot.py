@@ -27,6 +27,18 @@ def label(ax, xlabel, ylabel, title=None, **legend):
         ax.legend(**legend)
 
 
+def start_at_zero(ax, axis="y", top_at_least=1.0):
+    """For a quantity that cannot be negative (a count, a time, cycles): the axis from 0, and to
+    at least top_at_least, so that all-zero data sits on a 0..1 axis instead of one matplotlib
+    centres on 0 (-0.05..0.05). Call after plotting; mark the points clip_on=False so that a
+    marker at 0 shows whole."""
+    top = max((ax.get_xlim() if axis == "x" else ax.get_ylim())[1], top_at_least)
+    if axis == "x":
+        ax.set_xlim(0, top)
+    else:
+        ax.set_ylim(0, top)
+
+
 def save(fig, path, dpi=DPI, tight=True):
     """Saves fig to path as PNG and closes it. Written to a temporary name in the same folder and
     renamed, so a reader (a browser, the report) never sees half a file and a failed plot leaves

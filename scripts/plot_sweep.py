@@ -63,17 +63,21 @@ def main():
             ax = axes[0]
             ax.errorbar(cycles[0], unsafe[0], xerr=[[cycles[0] - cycles[1]], [cycles[2] - cycles[0]]],
                         yerr=[[unsafe[0] - unsafe[1]], [unsafe[2] - unsafe[0]]], fmt="o",
-                        color=colour, capsize=3, label=f"{c}: t_unsafe")
+                        color=colour, capsize=3, clip_on=False, label=f"{c}: t_unsafe")
             if moving:
                 ax.errorbar(cycles[0], moving[0], yerr=[[moving[0] - moving[1]], [moving[2] - moving[0]]],
-                            fmt="s", mfc="none", color=colour, capsize=3,
+                            fmt="s", mfc="none", color=colour, capsize=3, clip_on=False,
                             label=f"{c}: t_violation_moving")
         if slowdown:
             axes[1].errorbar(slowdown[0], contacts,
                              xerr=[[slowdown[0] - slowdown[1]], [slowdown[2] - slowdown[0]]],
-                             fmt="o", color=colour, capsize=3, label=c)
-    axes[0].set_ylim(bottom=0)
-    axes[1].set_ylim(bottom=-0.5)
+                             fmt="o", color=colour, capsize=3, clip_on=False, label=c)
+    # Cycles, times and contacts cannot be negative: those axes start at 0 (and reach at least 1,
+    # also when every run has 0 of them); the slowdown axis is left to matplotlib.
+    fp.start_at_zero(axes[0], "x")
+    fp.start_at_zero(axes[0], "y")
+    fp.start_at_zero(axes[1], "y")
+    axes[1].yaxis.get_major_locator().set_params(integer=True)  # a count: whole ticks
     fp.label(axes[0], "task cycles per run [1] (more is better)",
              "time per run [s] (less is safer)", "safety against productivity", fontsize=7)
     fp.label(axes[1], "slowdown: t_task / t_task without the person [1] (less is better)",

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <regex>
 #include <span>
 #include <sstream>
 #include <string>
@@ -18,8 +19,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Inline markdown of sweep.md: `code` and nothing else.
-std::string Inline(const std::string& text) {
+// Inline markdown of sweep.md: `code` and nothing else. A heading may wrap after every '_'.
+std::string Inline(const std::string& text, bool heading = false) {
   std::string out;
   bool code = false;
   for (char c : text) {
@@ -27,11 +28,25 @@ std::string Inline(const std::string& text) {
       out += code ? "</code>" : "<code>";
       code = !code;
     } else {
-      out += sim::HtmlEscape(std::string(1, c));
+      out += heading ? sim::HtmlHeading(std::string(1, c)) : sim::HtmlEscape(std::string(1, c));
     }
   }
   if (code) out += "</code>";
   return out;
+}
+
+// A body cell of a sweep.md table: a mean with its interval ("0.31 [0.28, 0.35]") as the mean
+// over the interval (so that the per-controller table fits the page), a number or a count of
+// runs ("2/3") right-aligned, anything else as text.
+std::string BodyCell(const std::string& text) {
+  static const std::regex kInterval(R"((-?[0-9.]+) (\[-?[0-9.]+, -?[0-9.]+\]))");
+  static const std::regex kNumber(R"(-?[0-9.]+|[0-9]+/[0-9]+)");
+  std::smatch m;
+  if (std::regex_match(text, m, kInterval)) {
+    return "<td class=\"num\">" + m.str(1) + "<br><span class=\"ci\">" + m.str(2) + "</span></td>";
+  }
+  if (std::regex_match(text, kNumber)) return "<td class=\"num\">" + text + "</td>";
+  return "<td>" + Inline(text) + "</td>";
 }
 
 // sweep.md as HTML: headings, bullet lines, paragraphs and pipe tables (its whole syntax).
@@ -60,7 +75,7 @@ std::string MarkdownToHtml(const std::string& md) {
       while (std::getline(cells, cell, '|')) {
         const auto a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
         const std::string text = a == std::string::npos ? "" : cell.substr(a, b - a + 1);
-        row += (header_row ? "<th>" : "<td>") + Inline(text) + (header_row ? "</th>" : "</td>");
+        row += header_row ? "<th>" + Inline(text, true) + "</th>" : BodyCell(text);
       }
       html += row + "</tr>\n";
       header_row = false;
@@ -114,7 +129,7 @@ fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
   html +=
       "<h2 id=\"runs\">Runs</h2>\n<div class=\"scroll\"><table>\n<tr><th>scenario</th>"
       "<th>controller</th><th>seed</th><th>state</th>";
-  for (const std::string& c : shown) html += "<th>" + sim::HtmlEscape(c) + "</th>";
+  for (const std::string& c : shown) html += "<th>" + sim::HtmlHeading(c) + "</th>";
   html += "<th>report</th></tr>\n";
   for (const sim::SweepRow& r : tables.rows) {
     const std::string link = "runs/" + r.job.scenario + "/" + r.job.controller + "/seed" +

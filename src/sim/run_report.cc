@@ -49,6 +49,14 @@ std::string EscapeText(std::string_view s) {
   return out;
 }
 
+/// A column heading: escaped, and free to wrap after every '_' (<wbr>), so that a table of long
+/// snake_case keys (the stops, the per-controller means) fits the page instead of overflowing it.
+std::string HeadingText(std::string_view s) {
+  std::string out;
+  for (char c : s) out += c == '_' ? std::string("_<wbr>") : EscapeText(std::string_view(&c, 1));
+  return out;
+}
+
 std::string EncodeBase64(std::string_view bytes) {
   static constexpr char kAlphabet[] =
       "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -222,7 +230,7 @@ std::string ListTable(const json& list) {
       if (row.is_object() && row.contains(key) && IsNumeric(row[key])) unit = UnitOf("", key);
     }
     html +=
-        "<th>" + EscapeText(key) + (unit.empty() ? "" : " [" + EscapeText(unit) + "]") + "</th>";
+        "<th>" + HeadingText(key) + (unit.empty() ? "" : " [" + EscapeText(unit) + "]") + "</th>";
   }
   html += "</tr>\n";
   int n = 0;
@@ -339,6 +347,9 @@ th, td { border: 1px solid #ddd; padding: 0.25em 0.6em; text-align: left; }
 tr:first-child th { background: #f5f5f5; }
 td.num { font-family: monospace; text-align: right; }
 .scroll { overflow-x: auto; }
+.scroll table { font-size: 0.8em; }
+.scroll th, .scroll td { padding: 0.2em 0.45em; }
+.ci { color: #666; white-space: nowrap; }
 td.unit { color: #555; }
 .null { color: #999; }
 .note { color: #666; font-style: italic; }
@@ -367,6 +378,11 @@ constexpr const char* kLoadCheckScript = R"(<script>
       if (images[i].complete && images[i].naturalWidth > 0) decoded++;
     }
     document.body.setAttribute("data-images", decoded + "/" + images.length);
+    var wide = 0, boxes = document.querySelectorAll(".scroll");
+    for (var j = 0; j < boxes.length; j++) {
+      if (boxes[j].scrollWidth > boxes[j].clientWidth) wide++;
+    }
+    document.body.setAttribute("data-wide", String(wide));
     if (decoded !== images.length) failed = true;
     var video = document.querySelector("video");
     function noteVideo() {
@@ -387,6 +403,8 @@ constexpr const char* kLoadCheckScript = R"(<script>
 }  // namespace
 
 std::string HtmlEscape(std::string_view s) { return EscapeText(s); }
+
+std::string HtmlHeading(std::string_view s) { return HeadingText(s); }
 
 std::string Base64(std::string_view bytes) { return EncodeBase64(bytes); }
 

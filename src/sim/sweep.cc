@@ -475,6 +475,7 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
       by_case[{r.job.scenario, r.job.seed}][r.job.controller] = &r;
   }
   std::vector<std::string> losses;
+  int compared = 0;  // pairs of a complete gp run and a complete run of another mode
   const int cycles = ColumnIndex("cycles"), contacts = ColumnIndex("n_contact"),
             unsafe = ColumnIndex("t_unsafe"), moving = ColumnIndex("t_violation_moving");
   for (const auto& [key, runs] : by_case) {
@@ -483,6 +484,7 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
     const std::vector<double>& g = gp->second->values;
     for (const auto& [mode, run] : runs) {
       if (mode == "gp") continue;
+      ++compared;
       const std::vector<double>& o = run->values;
       std::string what;
       if (g[cycles] < o[cycles])
@@ -503,10 +505,20 @@ std::string FormatSweepMarkdown(std::span<const SweepRow> rows, const std::strin
     }
   }
   md << "\n## Where gp did worse than another mode (same scenario and seed)\n\n";
-  if (losses.empty()) {
-    md << "Nowhere";
-    if (by_case.empty()) md << " (no complete runs)";
-    md << ".\n";
+  if (!controllers.empty() &&
+      std::find(controllers.begin(), controllers.end(), "gp") == controllers.end()) {
+    md << "`gp` is not among the sweep's controllers (";
+    for (std::size_t i = 0; i < controllers.size(); ++i) md << (i ? ", " : "") << controllers[i];
+    md << "): nothing to compare.\n";
+  } else if (losses.empty()) {
+    if (by_case.empty()) {
+      md << "Nowhere (no complete runs).\n";
+    } else if (compared == 0) {
+      md << "Nothing to compare: no scenario and seed has both a complete gp run and a complete "
+            "run of another mode.\n";
+    } else {
+      md << "Nowhere.\n";
+    }
   } else {
     md << "`none` ignores the person and `oracle` knows the future: losing cycles to them is "
           "expected.\n\n| scenario | seed | other mode | gp did worse |\n|---|---|---|---|\n";

@@ -1,6 +1,7 @@
 // report.html as a person sees it (issue 14): headless Chromium (Debian's `chromium`) opens the
 // report of a smoke run, the page's own check (run_report.h) must say every image and the video's
-// first frame decoded, the console must stay empty, and the screenshot is kept in
+// first frame decoded and no wide table is wider than the 1200 px window (data-wide), the console
+// must stay empty, and the screenshot is kept in
 // build/test_artifacts/report_browser/ beside the run it shows. A copy with a corrupt image must
 // fail the same check (so the check can fail). Skipped without chromium.
 #include <gtest/gtest.h>
@@ -94,6 +95,8 @@ TEST(ReportBrowserTest, ReportLoadsWithoutErrorsInChromium) {
             std::string::npos)
       << body;
   EXPECT_NE(body.find("data-video=\"320x240\""), std::string::npos) << body;  // smoke.yaml's size
+  // Every wide table (the stops, the reroutes, the horizons) fits a 1200 px window.
+  EXPECT_NE(body.find("data-wide=\"0\""), std::string::npos) << body;
   EXPECT_EQ(ConsoleLines(page.log), "");
 
   const fs::path screenshot = artifacts / "report_screenshot.png";
@@ -143,6 +146,15 @@ TEST(ReportBrowserTest, SweepPageLoadsWithoutErrorsInChromium) {
   EXPECT_NE(html.find("href=\"runs/smoke/reactive/seed1/report.html\""), std::string::npos);
   EXPECT_EQ(html.find("http://"), std::string::npos);
   EXPECT_EQ(html.find("https://"), std::string::npos);
+  // No gp in this sweep: the page says so instead of "Nowhere." (gp did worse nowhere).
+  EXPECT_NE(html.find("<code>gp</code> is not among the sweep&#39;s controllers (none, reactive): "
+                      "nothing to compare."),
+            std::string::npos);
+  EXPECT_EQ(html.find("Nowhere"), std::string::npos);
+  EXPECT_NE(ReadBytes(out / "sweep.md")
+                .find("`gp` is not among the sweep's controllers (none, reactive): nothing to "
+                      "compare."),
+            std::string::npos);
 
   const PageResult page = OpenPage(chromium, out / "sweep.html", artifacts, "--dump-dom");
   ASSERT_EQ(page.exit_code, 0) << page.log;
@@ -150,6 +162,8 @@ TEST(ReportBrowserTest, SweepPageLoadsWithoutErrorsInChromium) {
   EXPECT_NE(body.find("data-loaded=\"ok\""), std::string::npos) << body;
   EXPECT_NE(body.find(has_plot ? "data-images=\"1/1\"" : "data-images=\"0/0\""), std::string::npos)
       << body;
+  // The per-controller table and the runs table fit a 1200 px window (no sideways scrolling).
+  EXPECT_NE(body.find("data-wide=\"0\""), std::string::npos) << body;
   EXPECT_EQ(ConsoleLines(page.log), "");
   const fs::path screenshot = artifacts / "sweep_screenshot.png";
   const PageResult shot =

@@ -109,7 +109,8 @@ TEST(RunReportTest, RunWritesASelfContainedReport) {
   EXPECT_NE(html.find(Row("latency_ms.mean", summary["prediction"]["latency_ms"]["mean"], "ms")),
             std::string::npos);
   EXPECT_NE(html.find("<th>mpjpe [m]</th>"), std::string::npos);
-  EXPECT_NE(html.find("<th>region_radius_mean [m]</th>"), std::string::npos);
+  // Long column headings may wrap after every '_' (so that the wide tables fit the page).
+  EXPECT_NE(html.find("<th>region_<wbr>radius_<wbr>mean [m]</th>"), std::string::npos);
   ASSERT_FALSE(summary["stops"].empty());
   EXPECT_NE(html.find(summary["stops"][0]["cause"].get<std::string>()), std::string::npos);
   // Every number of this summary has a known unit.

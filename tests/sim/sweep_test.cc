@@ -20,6 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::ThrowsMessage;
 
 void Write(const fs::path& path, const std::string& text) {
@@ -197,6 +198,26 @@ TEST(SweepTest, MarkdownSaysWhereGpLostAndListsFailedRuns) {
   const std::vector<SweepRow> fair = {Scripted("reactive", 1, 1, 0, 0.0),
                                       Scripted("gp", 1, 2, 0, 0.0)};
   EXPECT_THAT(FormatSweepMarkdown(fair, ""), HasSubstr("Nowhere."));
+}
+
+// "Nowhere." only when gp was compared: a sweep without gp, or without a complete run of
+// another mode beside a complete gp run, says so.
+TEST(SweepTest, MarkdownSaysWhenThereIsNoGpToCompare) {
+  const std::vector<SweepRow> no_gp = {Scripted("none", 1, 1, 0, 0.0),
+                                       Scripted("reactive", 1, 1, 0, 0.0)};
+  const std::string md = FormatSweepMarkdown(no_gp, "");
+  EXPECT_THAT(md, HasSubstr("`gp` is not among the sweep's controllers (none, reactive): "
+                            "nothing to compare."));
+  EXPECT_THAT(md, Not(HasSubstr("Nowhere")));
+  SweepRow failed = Scripted("reactive", 1, 0, 0, 0.0);
+  failed.state = RunFolderState::kIncomplete;
+  const std::vector<SweepRow> alone = {Scripted("gp", 1, 1, 0, 0.0), failed};
+  const std::string alone_md = FormatSweepMarkdown(alone, "");
+  EXPECT_THAT(alone_md, HasSubstr("Nothing to compare: no scenario and seed has both a complete "
+                                  "gp run and a complete run of another mode."));
+  EXPECT_THAT(alone_md, Not(HasSubstr("Nowhere")));
+  EXPECT_THAT(FormatSweepMarkdown(std::vector<SweepRow>{}, ""),
+              HasSubstr("Nowhere (no complete runs)."));
 }
 
 }  // namespace

@@ -6,7 +6,8 @@
 // network, no external scripts, fonts or style sheets, so the folder can be copied or attached
 // as it is. A tiny inline script sets <body data-loaded="ok"> once the images have decoded and the
 // video's first frame has decoded ("error" otherwise), and data-images / data-video to what
-// they came to: what the browser test reads.
+// they came to, and data-wide to the number of wide-table boxes (class "scroll") whose table is
+// wider than the page: what the browser test reads.
 #pragma once
 
 #include <filesystem>
@@ -20,11 +21,13 @@ namespace foresight::sim {
 
 /// The pieces every page of ours shares (report.html, sweep.html).
 std::string HtmlEscape(std::string_view s);
+/// A column heading: HtmlEscape(s) with a line-break opportunity (<wbr>) after every '_'.
+std::string HtmlHeading(std::string_view s);
 std::string Base64(std::string_view bytes);
 /// "<!DOCTYPE html> ... <body>" with the shared style sheet and title.
 std::string HtmlPageStart(const std::string& title);
-/// The inline load check the browser test reads (data-loaded, data-images, data-video), then
-/// "</body></html>".
+/// The inline load check the browser test reads (data-loaded, data-images, data-video,
+/// data-wide), then "</body></html>".
 std::string HtmlPageEnd();
 
 /// Writes dir/report.html atomically from dir/summary.json (required), scenario.yaml,
