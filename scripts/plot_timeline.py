@@ -126,12 +126,22 @@ def plot_state(ax, t, cols, dt, summary):
         if spans:
             ax.broken_barh([(a, b - a) for a, b in spans], (0.0, 1.0), color=color, label=state)
             seen.append(state)
+    # A cause's label takes about a sixth of the axis: a stop closer than that to the last
+    # labelled one repeats its label only if the cause differs, then inside the band.
+    min_gap = (t[-1] - t[0]) / 6.0 if len(t) > 1 else 0.0
+    last_label = None
     for k, stop in enumerate(summary.get("stops", [])):
         t0 = stop.get("t_trigger")
         if t0 is None:
             continue
         ax.axvline(t0, color="k", lw=1.2, label="protective stop" if k == 0 else None)
-        ax.text(t0, 1.03, " " + stop.get("cause", ""), fontsize=7, va="bottom")
+        cause = stop.get("cause", "")
+        if last_label is None or t0 - last_label[0] >= min_gap:
+            ax.text(t0, 1.03, " " + cause, fontsize=7, va="bottom")
+            last_label = (t0, cause)
+        elif cause != last_label[1]:
+            ax.text(t0, 0.5, " " + cause, fontsize=7, va="center",
+                    bbox=dict(facecolor="white", alpha=0.8, lw=0, pad=1))
         if stop.get("t_resume") is not None:
             ax.axvline(stop["t_resume"], color="k", lw=0.8, ls=":",
                        label="resume" if k == 0 else None)

@@ -492,8 +492,12 @@ PredictorModel LoadPredictorModel(const std::filesystem::path& path) {
     model.calibration = CalibrationFromJson(Get<json>(header, "calibration", path, ""), path);
   }
 
-  model.norm.representation =
-      StringToRepresentation(Get<std::string>(header, "representation", path, ""));
+  const auto representation = Get<std::string>(header, "representation", path, "");
+  try {
+    model.norm.representation = StringToRepresentation(representation);
+  } catch (const InputError& e) {
+    throw InputError(path, 0, std::string("field 'representation': ") + e.what());
+  }
   model.norm.active = Get<std::vector<int>>(header, "active", path, "");
   model.norm.mean = GetVector(header, "norm_mean", path, "");
   model.norm.std = GetVector(header, "norm_std", path, "");

@@ -118,6 +118,19 @@ TEST_F(ModelFileCorruptionTest, WrongSizes) {
   EXPECT_THAT([&] { LoadPredictorModel(p); }, ThrowsMessage<InputError>(HasSubstr("wrong sizes")));
 }
 
+TEST_F(ModelFileCorruptionTest, UnknownRepresentationNamesTheFileAndField) {
+  std::string b = bytes_;
+  const std::string from = "\"representation\": \"6d\"", to = "\"representation\": \"7d\"";
+  const auto pos = b.find(from);
+  ASSERT_NE(pos, std::string::npos);
+  b.replace(pos, from.size(), to);
+  const auto p = Write(b, true);
+  EXPECT_THAT([&] { LoadPredictorModel(p); },
+              ThrowsMessage<InputError>(HasSubstr(
+                  "bad.fsgp: field 'representation': unknown representation '7d'; expected one "
+                  "of: expmap, quaternion, 6d")));
+}
+
 TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
   const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(200));
