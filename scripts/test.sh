@@ -23,12 +23,22 @@ ctest --test-dir build --output-on-failure -j"$jobs"
 echo "== tests (AddressSanitizer + UndefinedBehaviorSanitizer, build-asan/) =="
 # -O1 -g1 (line tables: stack traces keep file:line) compiles in about half the time of -O2 -g,
 # which dominates this script's run time; the sanitizers find the same faults.
+# No Python module: its tests are no_sanitizer (an uninstrumented interpreter).
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFORESIGHT_SANITIZE=ON \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DFORESIGHT_BUILD_BENCHMARKS=OFF >/dev/null
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DFORESIGHT_BUILD_BENCHMARKS=OFF \
+  -DFORESIGHT_BUILD_PYTHON=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-ctest --test-dir build-asan --output-on-failure -j"$jobs" -LE no_sanitizer
+# Left out under the sanitizers, each a slow repeat of code the suite covers there on smaller
+# inputs (together 5.5 of the 8 min this step took): eval on 1 and 2 threads, training twice,
+# the quick P1 evaluation, a real training slice, info's parameter counts of every model, the
+# side-by-side video, and the two Chromium page loads (the pages are written under the sanitizers
+# by RunReportTest and the sweep tests).
+asan_skip='^(DeterminismTest\.EvalDoesNotDependOnTheThreadCount|DeterminismTest\.TrainRepeatsExactly'
+asan_skip+='|cli_eval_p1_quick|cli_info_json_counts|TrainingDataTest\.TrainingOnARealSliceBeatsZeroVelocity'
+asan_skip+='|CompareTest\.SmokeUnderReactiveAndGp|ReportBrowserTest\..*)$'
+ctest --test-dir build-asan --output-on-failure -j"$jobs" -LE no_sanitizer -E "$asan_skip"
 
 echo "== fuzzing (libFuzzer, 20 s per harness; scripts/fuzz.sh --time N for longer) =="
 scripts/fuzz.sh --time 20

@@ -212,8 +212,8 @@ HumanPredictor::HumanPredictor(MotionPredictor predictor, const PredictorOptions
 }
 
 PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
-                                        const HumanReplay& replay, int keyframe,
-                                        std::uint64_t seed) const {
+                                        const HumanReplay& replay, int keyframe, std::uint64_t seed,
+                                        const ObservationNoise* noise) const {
   FORESIGHT_THROW_UNLESS(keyframe >= 0 && keyframe < replay.num_keyframes());
   PredictionUpdate out;
   out.keyframe = keyframe;
@@ -233,6 +233,7 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   const int oldest = options_.root_motion ? std::max(0, keyframe - num_poses + 1) : keyframe;
   for (int k = oldest; k <= keyframe; ++k) {
     replay.CalcKeyframePose(k, &pose);
+    if (noise != nullptr) noise->Apply(k, &pose);
     past_X_WH.push_back(pose.X_WH);
   }
 

@@ -76,7 +76,8 @@ RunForecaster::RunForecaster(const Scenario& scenario, const Motion& motion,
       replay_(&replay),
       start_frame_(scenario.data.start_frame),
       predictor_options_(scenario.predictor),
-      region_options_(MakePredictedRegionOptions(scenario)) {
+      region_options_(MakePredictedRegionOptions(scenario)),
+      noise_(scenario.sensing.position_noise, scenario.seed) {
   FORESIGHT_THROW_UNLESS(source_ != ForecastSource::kNone, "the scenario has no forecaster");
   std::string error;
   FORESIGHT_THROW_UNLESS(region_options_.IsValid(&error), error);
@@ -101,7 +102,7 @@ std::string RunForecaster::root_model_name() const {
 
 PredictionUpdate RunForecaster::Update(int keyframe, std::uint64_t seed) const {
   if (source_ == ForecastSource::kGp) {
-    return gp_->Update(*motion_, start_frame_, *replay_, keyframe, seed);
+    return gp_->Update(*motion_, start_frame_, *replay_, keyframe, seed, &noise_);
   }
   FORESIGHT_THROW_UNLESS(keyframe >= 0 && keyframe < replay_->num_keyframes());
   PredictionUpdate out;
@@ -113,6 +114,8 @@ PredictionUpdate RunForecaster::Update(int keyframe, std::uint64_t seed) const {
     HumanPose previous, last;
     replay_->CalcKeyframePose(std::max(0, keyframe - 1), &previous);
     replay_->CalcKeyframePose(keyframe, &last);
+    noise_.Apply(std::max(0, keyframe - 1), &previous);
+    noise_.Apply(keyframe, &last);
     const auto start = Clock::now();
     ConstantVelocityOptions options;
     options.num_steps = kBaselineNumSteps;

@@ -374,6 +374,7 @@ RunState::RunState(const Scenario& scenario_in, const RunOptions& options_in)
   nominal = CalcNominalTask(trajectory, num_control_steps, control_dt);
   observed_keyframe =
       MakeObservedKeyframes(replay.num_keyframes(), scenario.sensing, scenario.seed);
+  observation_noise = ObservationNoise(scenario.sensing.position_noise, scenario.seed);
 
   if (forecaster != nullptr) {
     // The metrics report numbers for every forecaster (Summarize names the real one).
@@ -445,6 +446,7 @@ void Sense(RunState* state) {
     const int k = ObservedKeyframe(*state, s.t);
     thread_local HumanPose observed;
     state->replay.CalcKeyframePose(k, &observed);
+    state->observation_noise.Apply(k, &observed);
     s.observed_human = CalcHumanCapsules(observed.p_WJ, state->scenario.controller.body);
     s.observation_age = s.t - k * HumanReplay::kKeyframeDt;
   }

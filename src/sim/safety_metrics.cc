@@ -351,6 +351,7 @@ nlohmann::json SafetySummary::ToJson() const {
   j["hindsight_margin_min"] = FiniteOrNull(hindsight_margin_min);
   j["n_contact"] = n_contact;
   j["n_contact_critical"] = n_contact_critical;
+  j["n_contact_robot_stopped"] = n_contact_robot_stopped;
   j["contact_energy_ratio_max"] = FiniteOrNull(contact_energy_ratio_max);
   j["contact_energy_ratio_by_part"] = by_part(contact_energy_ratio_by_part);
   j["n_collision_static"] = n_collision_static;
@@ -410,8 +411,8 @@ void SafetyMetrics::Add(const SafetyStep& step) {
 
   // Contacts.
   const bool contact = !step.contacts.empty();
-  if (contact && !in_contact_ && step.robot_moving) {
-    ++acc_.n_contact_critical;
+  if (contact && !in_contact_) {
+    ++(step.robot_moving ? acc_.n_contact_critical : acc_.n_contact_robot_stopped);
   }
   CountEpisode(contact, &in_contact_, &acc_.n_contact);
   for (const ContactSample& c : step.contacts) {

@@ -179,7 +179,7 @@ class Reader {
 const std::vector<std::string> kTopKeys = {
     "name",  "seed",       "physics_timestep", "control_period", "data", "person",
     "robot", "controller", "recording",        "predictor",      "vary", "sensing"};
-const std::vector<std::string> kSensingKeys = {"latency", "dropout"};
+const std::vector<std::string> kSensingKeys = {"latency", "dropout", "position_noise"};
 const std::vector<std::string> kVaryKeys = {"clips",   "start_frame", "position_x", "position_y",
                                             "yaw_deg", "speed",       "mirror"};
 const std::vector<std::string> kClipKeys = {"subject", "action", "subaction"};
@@ -768,8 +768,21 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
       r.Range(s.sensing.dropout >= 0.0 && s.sensing.dropout <= 0.9, n, "sensing.dropout",
               "in [0, 0.9]");
     }
+    if (Reader::Has(node, "position_noise")) {
+      const YAML::Node n = node["position_noise"];
+      s.sensing.position_noise = r.Double(n, "sensing.position_noise");
+      r.Range(s.sensing.position_noise >= 0.0 && s.sensing.position_noise <= 0.2, n,
+              "sensing.position_noise", "in [0, 0.2] m");
+    }
   }
   if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
+  // Z_d is the uncertainty of the observed position: with noise, the noise's 95 % radius
+  // (2.80 sd per axis) unless the scenario gives Z_d itself.
+  if (s.sensing.position_noise > 0.0 &&
+      !(Reader::Has(root, "controller") && Reader::Has(root["controller"], "human_uncertainty"))) {
+    s.controller.ssm.human_uncertainty = std::max(s.controller.ssm.human_uncertainty,
+                                                  kPositionNoiseKappa * s.sensing.position_noise);
+  }
   if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
   const YAML::Node predictor_node = root["predictor"];
   if (predictor_node) ReadPredictor(r, predictor_node, &s.predictor);
@@ -933,6 +946,7 @@ std::string WriteScenarioYaml(const Scenario& s) {
   out << YAML::Key << "sensing" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "latency" << YAML::Value << YamlNum(s.sensing.latency);
   out << YAML::Key << "dropout" << YAML::Value << YamlNum(s.sensing.dropout);
+  out << YAML::Key << "position_noise" << YAML::Value << YamlNum(s.sensing.position_noise);
   out << YAML::EndMap;
 
   const ScenarioVariations& vary = s.vary;

@@ -51,9 +51,10 @@ const std::vector<Column>& Columns() {
       std::transform(name.begin(), name.end(), name.begin(), ::tolower);
       c.push_back({name, {"n_pstop_by_cause", cause}});
     }
-    for (const char* key : {"pstop_time_total", "n_reroute_attempted", "n_reroute_accepted",
-                            "n_contact", "n_contact_critical", "contact_energy_ratio_max",
-                            "n_collision_static", "n_collision_self", "alpha_mean"}) {
+    for (const char* key :
+         {"pstop_time_total", "n_reroute_attempted", "n_reroute_accepted", "n_contact",
+          "n_contact_critical", "n_contact_robot_stopped", "contact_energy_ratio_max",
+          "n_collision_static", "n_collision_self", "alpha_mean"}) {
       c.push_back({key, {key}});
     }
     for (const char* h : {"0.4", "1.0", "2.0"}) {

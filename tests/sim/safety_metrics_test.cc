@@ -551,6 +551,7 @@ TEST(SafetyMetricsTest, ContactsCollisionsAndScaling) {
   const SafetySummary s = metrics.Summary({}, {}, 0.7);
   EXPECT_EQ(s.n_contact, 3);
   EXPECT_EQ(s.n_contact_critical, 2);
+  EXPECT_EQ(s.n_contact_robot_stopped, 1);  // contact 2, the robot at 0.005 m/s
   const double torso_max = CalcContactEnergyRatio(HumanPart::kTorso, 0.66, 8.8);
   EXPECT_EQ(s.contact_energy_ratio_max, torso_max);
   EXPECT_NEAR(s.contact_energy_ratio_max, 1.0, 0.016);
@@ -713,6 +714,7 @@ TEST(SafetySummaryTest, ToJsonHasEveryKeyAndNullsForInfinities) {
                                          "hindsight_margin_min",
                                          "n_contact",
                                          "n_contact_critical",
+                                         "n_contact_robot_stopped",
                                          "contact_energy_ratio_max",
                                          "contact_energy_ratio_by_part",
                                          "n_collision_static",

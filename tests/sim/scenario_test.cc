@@ -437,7 +437,8 @@ TEST(ScenarioTest, ReadsTheSensingSection) {
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "sensing:\n  dropout: 1\n"),
             "12:12: 'sensing.dropout' = 1 is out of range; must be in [0, 0.9]");
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "sensing:\n  noise: 0.01\n"),
-              HasSubstr("unknown key 'noise' in sensing (known keys: latency, dropout)"));
+              HasSubstr("unknown key 'noise' in sensing (known keys: latency, dropout, "
+                        "position_noise)"));
 }
 
 TEST(ScenarioTest, VariationErrorsNameTheKey) {

@@ -28,6 +28,7 @@
 #include "foresight/predictor/root_motion.h"
 #include "foresight/sim/replay.h"
 #include "foresight/sim/scenario.h"
+#include "foresight/sim/sensing.h"
 #include "foresight/sim/separation.h"
 
 namespace foresight::sim {
@@ -132,9 +133,12 @@ class HumanPredictor {
   /// from the replay's X_WH of the last keyframes (options.root_motion; otherwise the root stays
   /// at keyframe k's pose without added uncertainty): the model's learned root forecast
   /// (ApplyRootForecast) or the constant-velocity model (ApplyRootMotion), as uses_learned_root();
-  /// then the model's position calibration and CalcPredictedRegions.
+  /// then the model's position calibration and CalcPredictedRegions. With `noise`, the root
+  /// poses are the observed ones (ObservationNoise::Apply; the joint angles of the input window
+  /// are the recording's: a tracker's angle noise is not modelled).
   PredictionUpdate Update(const Motion& motion, int start_frame, const HumanReplay& replay,
-                          int keyframe, std::uint64_t seed) const;
+                          int keyframe, std::uint64_t seed,
+                          const ObservationNoise* noise = nullptr) const;
 
  private:
   MotionPredictor predictor_;

@@ -5,7 +5,8 @@
 //   controller.mode     forecaster
 //   gp                  the trained GP (HumanPredictor, prediction.h)
 //   constant_velocity   CalcConstantVelocityOccupancy of the two newest observed keyframes
-//   oracle              CalcOracleOccupancy, the recording's true future (sigma = 0)
+//   oracle              CalcOracleOccupancy, the recording's true future (sigma = 0, no
+//                       sensing noise: it knows the truth)
 //   none, reactive      the GP if predictor.forecaster is gp (regions logged and drawn, not acted
 //                       on), else none
 //
@@ -72,6 +73,7 @@ class RunForecaster {
   PredictedRegionOptions region_options_;
   std::filesystem::path model_path_;
   std::unique_ptr<HumanPredictor> gp_;
+  ObservationNoise noise_;  ///< sensing.position_noise on what the forecasters observe
 };
 
 }  // namespace foresight::sim

@@ -36,6 +36,7 @@
 #include "foresight/sim/safety_metrics.h"
 #include "foresight/sim/scenario.h"
 #include "foresight/sim/scene.h"
+#include "foresight/sim/sensing.h"
 #include "foresight/sim/trajectory.h"
 #include "foresight/sim/video.h"
 
@@ -116,6 +117,8 @@ struct RunState {
   /// Per replay keyframe, the newest keyframe observed by then (Scenario::sensing: latency and
   /// dropped frames); keyframe k itself without sensing effects.
   std::vector<int> observed_keyframe;
+  /// The observed skeleton's position noise (sensing.position_noise, sensing.h).
+  ObservationNoise observation_noise{0.0, 0};
 
   // ---- The current step.
   int step = 0;

@@ -246,6 +246,9 @@ struct SafetySummary {
   int n_contact = 0;  ///< contact episodes
   /// of those, with robot_moving at the rising edge
   int n_contact_critical = 0;
+  /// the others: the robot's commanded speed at or below contact_speed_max when the contact
+  /// began (the person reached a stopped or holding robot, which SSM allows)
+  int n_contact_robot_stopped = 0;
   /// max over every contact sample of CalcContactEnergyRatio; 0 without contacts, +infinity
   /// after a moving head contact
   double contact_energy_ratio_max = 0.0;

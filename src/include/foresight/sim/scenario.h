@@ -157,6 +157,9 @@ struct PredictorOptions {
   std::vector<double> calibration;
 };
 
+/// Z_d from sensing.position_noise: the 95 % radius of a 3-D Gaussian is 2.80 sd per axis.
+inline constexpr double kPositionNoiseKappa = 2.80;
+
 /// What the predictor and the controller observe of the person (never the ground truth the
 /// metrics use), at the replay's 25 Hz.
 struct SensingOptions {
@@ -164,7 +167,12 @@ struct SensingOptions {
   /// Probability that a 25 Hz observation is lost, [0, 0.9]: the last one received is held and
   /// its age grows (drawn from the seed; the first frame always arrives).
   double dropout = 0.0;
-  bool empty() const { return latency == 0.0 && dropout == 0.0; }
+  /// Per-axis standard deviation of the observed joint positions [m], [0, 0.2]: each observed
+  /// keyframe's joints (and with the root joint, the root pose) are offset by draws from the
+  /// seed (sensing.h). Unless controller.human_uncertainty is set, Z_d becomes
+  /// max(0.02, 2.80 sd), the 95 % radius of that noise.
+  double position_noise = 0.0;
+  bool empty() const { return latency == 0.0 && dropout == 0.0 && position_noise == 0.0; }
 };
 
 /// A closed interval [lo, hi] to draw from uniformly (lo == hi: that value).
