@@ -9,10 +9,11 @@ jobs=$(nproc 2>/dev/null || echo 2)
 start=$(date +%s)
 
 # The test tools (the program's own packages come with setup.sh): headless Chromium for the page
-# tests (issue 14), a one-node Slurm cluster for the sweep's (issue 11), pybind11 and pytest for
-# the Python module (issue 13), clang's libFuzzer for the harnesses (issue 12).
+# tests (issue 14), a one-node Slurm cluster and GNU parallel for the sweep's (issue 11),
+# pybind11 and pytest for the Python module (issue 13), clang's libFuzzer for the harnesses
+# (issue 12).
 scripts/install_packages.sh test \
-  chromium slurm-wlm munge pybind11-dev python3-dev python3-pybind11 python3-pytest python3-numpy \
+  chromium slurm-wlm munge parallel pybind11-dev python3-dev python3-pybind11 python3-pytest python3-numpy \
   clang libclang-rt-14-dev libomp-14-dev
 scripts/setup.sh
 echo "== build (tests, benchmarks, bindings) =="

@@ -75,3 +75,12 @@ add_test(NAME slurm_sweep
                  ${CMAKE_BINARY_DIR}/test_scratch/slurm)
 set_tests_properties(slurm_sweep PROPERTIES LABELS "slurm;no_sanitizer" TIMEOUT 300
                                             SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
+# The GNU parallel route: the same emitted job list run by `parallel -j 2` and collected
+# (tests/parallel/parallel_test.sh; skipped, exit 77, without parallel).
+add_test(NAME parallel_sweep
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/parallel/parallel_test.sh
+                 ${CMAKE_BINARY_DIR}/foresight ${CMAKE_SOURCE_DIR}
+                 ${FORESIGHT_SHARED_DIR}/data/h3.6m ${CMAKE_BINARY_DIR}/test_scratch/parallel)
+set_tests_properties(parallel_sweep PROPERTIES LABELS "parallel;no_sanitizer" TIMEOUT 300
+                                               SKIP_RETURN_CODE 77)
