@@ -211,6 +211,151 @@ TEST(ControllerTest, ReactiveStopsOnContact) {
   EXPECT_EQ(controller->stop_events().back().cause, StopCause::kContact);
 }
 
+// The reactive controller on the cell, one control step at a time.
+struct ReactiveRun {
+  explicit ReactiveRun(const ControllerOptions& options = {})
+      : controller(MakeSafetyController(options)) {}
+  static constexpr double kDt = 0.01;
+  std::unique_ptr<SafetyController> controller;
+  Cell cell;
+  double t = 0.0;
+  double alpha = 1.0;
+  /// One step with the hand at x; `rate` is the robot's max alpha decrease rate [1/s].
+  ControllerOutput Step(double hand_x, bool contact = false, double rate = 10.0) {
+    cell.PlaceHand(hand_x);
+    ControllerInput input = MakeInput(cell, t, kDt, alpha);
+    input.robot.human_contact = contact;
+    input.robot.max_alpha_decrease_rate = rate;
+    const ControllerOutput out = controller->Update(input);
+    alpha = out.alpha;
+    t += kDt;
+    return out;
+  }
+  /// Steps with the hand at x until the robot holds (at most 200 steps).
+  ControllerOutput StepUntilHold(double hand_x, double rate = 10.0) {
+    ControllerOutput out;
+    for (int i = 0; i < 200; ++i) {
+      out = Step(hand_x, false, rate);
+      if (out.state == ControllerState::kHold) break;
+    }
+    return out;
+  }
+};
+
+// The stop model (safety.md 6): a stop whose braking from trigger to standstill takes longer than
+// max_stop_time (0.2 s) is flagged. From alpha = 1 at 2/s the robot needs 0.5 s, at 8/s 0.125 s.
+TEST(ControllerTest, BrakingLongerThanTheStopModelIsFlagged) {
+  for (const double rate : {2.0, 8.0}) {
+    SCOPED_TRACE(rate);
+    ReactiveRun run;
+    run.Step(3.0);
+    ASSERT_EQ(run.alpha, 1.0);
+    const double t_trigger = run.t;
+    ASSERT_TRUE(run.Step(0.4, false, rate).stop_triggered);
+    ASSERT_EQ(run.StepUntilHold(0.4, rate).state, ControllerState::kHold);
+    ASSERT_EQ(run.controller->stop_events().size(), 1u);
+    const StopEvent& event = run.controller->stop_events()[0];
+    EXPECT_NEAR(event.t_trigger, t_trigger, 1e-12);
+    ASSERT_TRUE(event.t_standstill.has_value());
+    // alpha falls by rate * dt per step from the trigger step on: 0 after 1 / (rate dt) steps.
+    const double braking_time = (1.0 / (rate * ReactiveRun::kDt) - 1.0) * ReactiveRun::kDt;
+    EXPECT_NEAR(*event.t_standstill - event.t_trigger, braking_time, ReactiveRun::kDt + 1e-9);
+    EXPECT_EQ(event.stop_model_exceeded, rate == 2.0);
+  }
+  // The limit is the option's: 0.5 s of braking within max_stop_time = 0.6 s is not flagged.
+  ControllerOptions options;
+  options.ssm.max_stop_time = 0.6;
+  ReactiveRun run(options);
+  run.Step(3.0);
+  run.Step(0.4, false, 2.0);
+  ASSERT_EQ(run.StepUntilHold(0.4, 2.0).state, ControllerState::kHold);
+  ASSERT_EQ(run.controller->stop_events().size(), 1u);
+  EXPECT_FALSE(run.controller->stop_events()[0].stop_model_exceeded);
+}
+
+// A contact while holding keeps the robot held, however clear the separation: the resume
+// condition (which holds far away) must hold for resume_delay after the contact has ended.
+TEST(ControllerTest, ContactBlocksTheResume) {
+  ReactiveRun run;
+  run.Step(3.0);
+  ASSERT_TRUE(run.Step(0.4).stop_triggered);
+  ASSERT_EQ(run.StepUntilHold(0.4).state, ControllerState::kHold);
+  // Far away (d >= S_p(0.3 v_nom) + 0.05) but in contact, for twice the resume delay.
+  for (int i = 0; i < 60; ++i) {
+    const ControllerOutput out = run.Step(3.0, true);
+    ASSERT_FALSE(out.resumed) << i;
+    ASSERT_EQ(out.state, ControllerState::kHold) << i;
+    ASSERT_EQ(out.alpha, 0.0) << i;
+    EXPECT_GE(out.ssm.resume_clearance, 0.05) << i;  // the separation alone would release it
+  }
+  // The contact belongs to the open stop: no second event, still not released.
+  ASSERT_EQ(run.controller->stop_events().size(), 1u);
+  EXPECT_FALSE(run.controller->stop_events()[0].t_resume.has_value());
+  // Released 0.3 s (30 steps) after the contact ended.
+  const double t_contact_end = run.t;
+  int steps = 0;
+  ControllerOutput out;
+  do {
+    out = run.Step(3.0);
+    ++steps;
+  } while (!out.resumed && steps < 100);
+  EXPECT_EQ(steps, 30);
+  ASSERT_TRUE(run.controller->stop_events()[0].t_resume.has_value());
+  EXPECT_NEAR(*run.controller->stop_events()[0].t_resume, t_contact_end + 29 * ReactiveRun::kDt,
+              1e-9);
+  // And a contact that starts while running opens a CONTACT stop.
+  for (int i = 0; i < 10; ++i) run.Step(3.0);
+  ASSERT_TRUE(run.Step(3.0, true).stop_triggered);
+  ASSERT_EQ(run.controller->stop_events().size(), 2u);
+  EXPECT_EQ(run.controller->stop_events()[1].cause, StopCause::kContact);
+}
+
+// After a resume the next violation opens a second stop of its own: the first keeps its times,
+// the second brakes from the speed the robot had regained and is released in turn.
+TEST(ControllerTest, SecondStopAfterResuming) {
+  ReactiveRun run;
+  run.Step(3.0);
+  ASSERT_TRUE(run.Step(0.4).stop_triggered);
+  ASSERT_EQ(run.StepUntilHold(0.4).state, ControllerState::kHold);
+  ControllerOutput out;
+  for (int i = 0; i < 100 && !out.resumed; ++i) out = run.Step(3.0);
+  ASSERT_TRUE(out.resumed);
+  ASSERT_EQ(run.controller->stop_events().size(), 1u);
+  const StopEvent first = run.controller->stop_events()[0];
+  ASSERT_TRUE(first.t_resume.has_value());
+  // Ramp up at 0.5/s for 0.4 s, then the hand is back.
+  for (int i = 0; i < 40; ++i) out = run.Step(3.0);
+  EXPECT_EQ(out.state, ControllerState::kScaled);
+  const double alpha_regained = run.alpha;
+  EXPECT_NEAR(alpha_regained, 0.005 + 40 * 0.005, 1e-9);
+  const double t_second = run.t;
+  out = run.Step(0.4);
+  EXPECT_TRUE(out.stop_triggered);
+  EXPECT_EQ(out.state, ControllerState::kProtectiveStop);
+  ASSERT_EQ(run.controller->stop_events().size(), 2u);
+  const StopEvent& second = run.controller->stop_events()[1];
+  EXPECT_EQ(second.cause, StopCause::kCurrentViolation);
+  EXPECT_NEAR(second.t_trigger, t_second, 1e-12);
+  EXPECT_GT(second.t_trigger, *first.t_resume);
+  EXPECT_NEAR(second.robot_speed, alpha_regained, 1e-12);  // nominal speed 1 m/s
+  EXPECT_NEAR(second.separation, 0.1, 1e-12);
+  EXPECT_FALSE(second.t_resume.has_value());
+  // The first event is as it was.
+  const StopEvent& first_now = run.controller->stop_events()[0];
+  EXPECT_EQ(first_now.t_trigger, first.t_trigger);
+  EXPECT_EQ(first_now.t_standstill, first.t_standstill);
+  EXPECT_EQ(first_now.t_resume, first.t_resume);
+  // Braking from 0.205 at 10/s: standstill 3 steps after the trigger (0.105, 0.005, 0).
+  ASSERT_EQ(run.StepUntilHold(0.4).state, ControllerState::kHold);
+  ASSERT_TRUE(second.t_standstill.has_value());
+  EXPECT_NEAR(*second.t_standstill, t_second + 2 * ReactiveRun::kDt, 1e-9);
+  for (int i = 0; i < 100 && !(out = run.Step(3.0)).resumed; ++i) {
+  }
+  EXPECT_TRUE(out.resumed);
+  ASSERT_EQ(run.controller->stop_events().size(), 2u);
+  EXPECT_TRUE(run.controller->stop_events()[1].t_resume.has_value());
+}
+
 // ---------------------------------------------------------------------------------------------
 // The fail-safe wrapper.
 

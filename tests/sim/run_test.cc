@@ -1,21 +1,25 @@
 // Tests src/sim/run.cc and run_loop.cc: a short run writes every output (log rows per control
-// step, a complete summary, the resolved scenario, an MP4 with the expected frame count), an
-// interrupted run still writes its summary with "complete": false, and bad input fails before
-// any output. With the GP predictor (the default model, few samples to stay fast): the pred_*
-// log columns, the summary's "prediction" block, and a missing or corrupt model failing before
-// any output. Every controller mode writes a complete summary; injected forecaster failures and
-// a NaN controller input stop the robot (PREDICTION_STALE, CONTROLLER_FAULT) and the run goes
-// on; the violation time splits into moving and stopped; the nominal task; the pieces of the
-// loop run alone on a RunState.
+// step, a complete summary, the resolved scenario, an MP4 with the expected frame count), a run
+// interrupted before its first step or midway still writes its summary with "complete": false
+// (and midway the beginning of the full run's log), the summary's numbers recomputed from
+// log.csv and predictions.csv, the reactive controller against mode none on an approaching
+// person, the seed's draws, and bad input fails before any output. With the GP predictor (the
+// default model, few samples to stay fast): the pred_* log columns, the summary's "prediction"
+// block, and a missing or corrupt model failing before any output. Every controller mode writes a
+// complete summary; injected forecaster failures and a NaN controller input stop the robot
+// (PREDICTION_STALE, CONTROLLER_FAULT) and the run goes on; the violation time splits into moving
+// and stopped; the nominal task; the pieces of the loop run alone on a RunState.
 #include "foresight/sim/run.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -84,6 +88,44 @@ int CountLines(const std::string& text) {
   return n;
 }
 
+// One log.csv row, the columns the tests read.
+struct LogRow {
+  double t = 0.0, d = 0.0, s_p = 0.0, alpha_now = 0.0, alpha = 0.0;
+  std::string alpha_text;  // as written (4 decimals)
+  std::string state;
+  int contact = 0, cycles = 0;
+};
+
+// The rows of a log.csv (the header checked and skipped).
+std::vector<LogRow> ParseLog(const std::string& log) {
+  std::istringstream in(log);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line + "\n", RunLogHeader());
+  std::vector<LogRow> rows;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> f = Fields(line);
+    EXPECT_EQ(f.size(), kLogColumns) << line;
+    if (f.size() != kLogColumns) break;
+    LogRow r;
+    r.t = std::stod(f[0]);
+    r.d = std::stod(f[1]);
+    r.s_p = std::stod(f[4]);
+    r.alpha_now = std::stod(f[6]);
+    r.alpha = std::stod(f[7]);
+    r.alpha_text = f[7];
+    r.state = f[8];
+    r.contact = std::stoi(f[9]);
+    r.cycles = std::stoi(f[10]);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+bool IsStoppedState(const std::string& state) {
+  return state == "PROTECTIVE_STOP" || state == "HOLD";
+}
+
 int FfprobeFrameCount(const std::filesystem::path& path) {
   const std::string command =
       "ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames "
@@ -132,23 +174,40 @@ TEST_F(RunTest, ShortRunWritesAllOutputs) {
   const std::string log = ReadFile(options.out_dir / "log.csv");
   EXPECT_EQ(CountLines(log), 61);
   EXPECT_THAT(log, HasSubstr("t,d,closest_robot_link,closest_human_part,S_p,v_dir,alpha_now,"));
-  EXPECT_THAT(log, HasSubstr(",NOMINAL,"));  // mode none never leaves NOMINAL
-  // The summary's d_min is the minimum of the logged d column.
-  std::istringstream rows(log);
-  std::string line;
-  std::getline(rows, line);
+  // Mode none never leaves NOMINAL and always applies alpha = 1, on every row; the rows are the
+  // control steps in order.
+  const std::vector<LogRow> rows = ParseLog(log);
+  ASSERT_EQ(rows.size(), 60u);
   double d_min_logged = 1e9;
-  while (std::getline(rows, line)) {
-    d_min_logged = std::min(d_min_logged, std::stod(line.substr(line.find(',') + 1)));
+  for (size_t k = 0; k < rows.size(); ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_NEAR(rows[k].t, 0.01 * static_cast<double>(k), 1e-9);
+    EXPECT_EQ(rows[k].state, "NOMINAL");
+    EXPECT_EQ(rows[k].alpha_text, "1.0000");
+    d_min_logged = std::min(d_min_logged, rows[k].d);
   }
+  EXPECT_EQ(summary.safety.alpha_mean, 1.0);
+  EXPECT_EQ(summary.safety.time_scaled_fraction, 0.0);
+  // The summary's d_min is the minimum of the logged d column.
   EXPECT_NEAR(summary.safety.d_min, d_min_logged, 1e-5);
   const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
   EXPECT_EQ(json["complete"], true);
   EXPECT_EQ(json["n_contact"], 0);
   EXPECT_NEAR(json["d_min"].get<double>(), summary.safety.d_min, 1e-12);
-  EXPECT_TRUE(json.contains("rtf"));
-  EXPECT_TRUE(json.contains("task_cycles"));
-  EXPECT_EQ(json["d_min_by_part"].size(), 14u);
+  // rtf is simulated over wall time; no cycle ends within 0.6 s; d_min is the smallest of the
+  // body parts' minima.
+  EXPECT_NEAR(json["rtf"].get<double>(),
+              json["t_end"].get<double>() / json["run_wall_time"].get<double>(), 1e-9);
+  EXPECT_EQ(json["task_cycles"], 0);
+  EXPECT_EQ(rows.back().cycles, 0);
+  EXPECT_TRUE(json["cycle_times"].empty());
+  ASSERT_EQ(json["d_min_by_part"].size(), 14u);
+  double d_min_parts = 1e9;
+  for (const auto& [part, d] : json["d_min_by_part"].items()) {
+    EXPECT_GE(d.get<double>(), summary.safety.d_min - 1e-12) << part;
+    d_min_parts = std::min(d_min_parts, d.get<double>());
+  }
+  EXPECT_NEAR(d_min_parts, summary.safety.d_min, 1e-12);
   // The resolved scenario reads back to the same scenario.
   const Scenario again = ReadScenario(options.out_dir / "scenario.yaml");
   EXPECT_EQ(again.data.duration, scenario.data.duration);
@@ -168,11 +227,61 @@ TEST_F(RunTest, InterruptedRunWritesAnIncompleteSummary) {
   options.stop_requested = &stop;
   const RunSummary summary = RunScenario(scenario, options);
   EXPECT_FALSE(summary.complete);
+  EXPECT_EQ(summary.t_end, 0.0);
   const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
   EXPECT_EQ(json["complete"], false);
   EXPECT_EQ(json["error"], "interrupted");
-  EXPECT_TRUE(std::filesystem::exists(options.out_dir / "log.csv"));
+  EXPECT_EQ(CountLines(ReadFile(options.out_dir / "log.csv")), 1);  // the header alone
   EXPECT_FALSE(std::filesystem::exists(options.out_dir / "video.mp4"));
+}
+
+// The stop flag set while the run is going: here by MuJoCo's control callback, which mj_step
+// calls in every physics substep, once the simulation has reached t = 0.3 s (as SIGINT would set
+// it at some moment during a run, but at a simulated time the test knows).
+std::atomic<bool> g_stop_flag{false};
+void StopAtThreeTenths(const mjModel* /*m*/, mjData* d) {
+  if (d->time >= 0.3 - 1e-9) g_stop_flag = true;
+}
+
+TEST_F(RunTest, RunInterruptedMidwayKeepsWhatItSimulated) {
+  const Scenario scenario = ShortScenario();  // 0.6 s, 60 steps
+  RunOptions options = Options();
+  const std::string full = RunLog(scenario, options);
+  ASSERT_EQ(CountLines(full), 61);
+  g_stop_flag = false;
+  options.stop_requested = &g_stop_flag;
+  mjcb_control = StopAtThreeTenths;
+  RunSummary summary;
+  try {
+    summary = RunScenario(scenario, options);  // with video: kept for the part simulated
+  } catch (...) {
+    mjcb_control = nullptr;
+    throw;
+  }
+  mjcb_control = nullptr;
+  ASSERT_TRUE(g_stop_flag.load());
+  EXPECT_FALSE(summary.complete);
+  EXPECT_EQ(summary.error, "interrupted");
+  // The flag is polled before each step: the run ends within a step of t = 0.3 s.
+  EXPECT_GE(summary.t_end, 0.3 - 1e-9);
+  EXPECT_LE(summary.t_end, 0.31 + 1e-9);
+  const std::string log = ReadFile(options.out_dir / "log.csv");
+  const int rows = CountLines(log) - 1;
+  EXPECT_NEAR(rows * 0.01, summary.t_end, 1e-9);
+  // What was simulated is the full run's beginning, row for row.
+  EXPECT_EQ(full.substr(0, log.size()), log);
+  const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  EXPECT_EQ(json["complete"], false);
+  EXPECT_EQ(json["error"], "interrupted");
+  EXPECT_NEAR(json["t_end"].get<double>(), summary.t_end, 1e-12);
+  // The summary covers the rows written: d_min is theirs.
+  double d_min = 1e9;
+  for (const LogRow& r : ParseLog(log)) d_min = std::min(d_min, r.d);
+  EXPECT_NEAR(json["d_min"].get<double>(), d_min, 1e-5);
+  // The video holds the frames of the part simulated (10 frames/s: t = 0, 0.1, 0.2, 0.3).
+  EXPECT_TRUE(summary.video_written) << summary.video_error;
+  EXPECT_EQ(summary.video_frames, 4);
+  EXPECT_EQ(FfprobeFrameCount(options.out_dir / "video.mp4"), 4);
 }
 
 TEST_F(RunTest, MissingFfmpegStillWritesTheLogs) {
@@ -199,18 +308,148 @@ TEST_F(RunTest, UnreachableWaypointFailsBeforeAnyOutput) {
   EXPECT_FALSE(std::filesystem::exists(options.out_dir / "summary.json"));
 }
 
+// S9 walking toward the table from 2 m (the recording's root motion): the same run in mode
+// `none` and `reactive`. Without a controller the robot keeps moving while the person is within
+// S_p (and in hindsight could not have stopped in time); the reactive controller scales and stops
+// it, so that it is (almost) never moving inside S_p and never unsafe in hindsight.
+Scenario ApproachScenario(const Scenario& base, const char* mode) {
+  Scenario scenario = base;
+  ControllerMode m{};
+  EXPECT_TRUE(StringToControllerMode(mode, &m));
+  scenario.controller.mode = m;
+  scenario.data.sequence.action = "walking";
+  scenario.person.position = Eigen::Vector3d(2.0, 0.0, 0.0);
+  scenario.person.apply_root_motion = true;
+  scenario.data.duration = 3.0;
+  scenario.predictor.forecaster = ForecasterKind::kNone;
+  return scenario;
+}
+
 TEST_F(RunTest, ReactiveControllerKeepsTheRobotOutOfAnApproachingPerson) {
-  // The person stands right at the table edge in front of the robot's path: with the reactive
-  // controller the robot slows or stops and there is no contact.
-  Scenario scenario = ShortScenario("mode: none", "mode: reactive");
-  scenario.person.position = Eigen::Vector3d(0.75, 0.0, 0.0);
-  scenario.data.duration = 1.0;
+  RunOptions options = Options();
+  options.no_video = true;
+  const RunSummary none = RunScenario(ApproachScenario(ShortScenario(), "none"), options);
+  const RunSummary reactive = RunScenario(ApproachScenario(ShortScenario(), "reactive"), options);
+  ASSERT_TRUE(none.complete) << none.error;
+  ASSERT_TRUE(reactive.complete) << reactive.error;
+  // The control run: the person does come within S_p of the moving robot.
+  EXPECT_EQ(none.safety.n_pstop, 0);
+  EXPECT_GT(none.safety.t_violation_moving, 0.3);
+  EXPECT_GT(none.safety.t_unsafe, 0.2);
+  EXPECT_LT(none.safety.hindsight_margin_min, 0.0);
+  // The reactive controller: less time in violation, and almost none of it moving.
+  EXPECT_GE(reactive.safety.n_pstop, 1);
+  EXPECT_LT(reactive.safety.alpha_mean, 1.0);
+  EXPECT_LT(reactive.safety.t_violation, none.safety.t_violation);
+  EXPECT_LT(reactive.safety.t_violation_moving, 0.1 * none.safety.t_violation_moving);
+  EXPECT_EQ(reactive.safety.t_unsafe, 0.0);
+  EXPECT_GT(reactive.safety.hindsight_margin_min, 0.0);
+  EXPECT_EQ(reactive.safety.n_contact, 0);
+}
+
+// The summary's numbers recomputed from log.csv, on a reactive run where S9 walks past the front
+// of the table (from (0.7, -1.5) heading +y): the robot scales down, stops, holds while the person
+// is in front of it and resumes once they have gone. The log gives each step's closest pair,
+// state and applied alpha.
+TEST_F(RunTest, SummaryValuesFollowFromTheLog) {
+  Scenario scenario = ApproachScenario(ShortScenario(), "reactive");
+  scenario.person.position = Eigen::Vector3d(0.7, -1.5, 0.0);
+  scenario.person.yaw = std::numbers::pi / 2;
+  scenario.data.duration = 6.0;
   RunOptions options = Options();
   options.no_video = true;
   const RunSummary summary = RunScenario(scenario, options);
-  EXPECT_TRUE(summary.complete);
-  EXPECT_LT(summary.safety.alpha_mean, 1.0);
-  EXPECT_EQ(summary.safety.n_contact, 0);
+  ASSERT_TRUE(summary.complete) << summary.error;
+  const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
+  const std::vector<LogRow> rows = ParseLog(ReadFile(options.out_dir / "log.csv"));
+  const double dt = 0.01;
+  ASSERT_EQ(rows.size(), 600u);
+  const double t_end = 600 * dt;
+  EXPECT_NEAR(json["t_end"].get<double>(), t_end, 1e-9);
+
+  // d_min and t_dmin: the first row with the smallest d (d is written to 1e-5).
+  size_t k_min = 0;
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k].d < rows[k_min].d) k_min = k;
+  }
+  EXPECT_NEAR(json["d_min"].get<double>(), rows[k_min].d, 1e-5);
+  const double t_dmin = json["t_dmin"].get<double>();
+  const size_t k_dmin = static_cast<size_t>(std::lround(t_dmin / dt));
+  ASSERT_LT(k_dmin, rows.size());
+  EXPECT_NEAR(rows[k_dmin].t, t_dmin, 1e-9);
+  EXPECT_NEAR(rows[k_dmin].d, rows[k_min].d, 1e-5);  // k_min unless two rows tie to 1e-5
+  for (size_t k = 0; k < k_dmin; ++k) EXPECT_GT(rows[k].d, rows[k_dmin].d - 1e-5) << k;
+
+  // t_violation: the time of the steps whose closest pair has d < S_p. (A step where only another
+  // pair violated would add to it; in this run the closest pair is the violating one.)
+  double t_closest_violates = 0.0;
+  int near_ties = 0;
+  for (const LogRow& r : rows) {
+    t_closest_violates += r.d < r.s_p ? dt : 0.0;
+    near_ties += std::abs(r.d - r.s_p) < 2e-5 ? 1 : 0;  // d and S_p are written to 1e-5
+  }
+  EXPECT_GT(t_closest_violates, 0.5);
+  EXPECT_NEAR(json["t_violation"].get<double>(), t_closest_violates, near_ties * dt + 1e-9);
+  EXPECT_NEAR(json["t_violation"].get<double>(),
+              json["t_violation_moving"].get<double>() + json["t_intrusion_stopped"].get<double>(),
+              1e-9);
+
+  // The stops: one per entry into PROTECTIVE_STOP or HOLD; each trigger, standstill and resume
+  // is the time of the row where the state changes; the stopped time is the stopped rows'.
+  const nlohmann::json& stops = json["stops"];
+  std::vector<size_t> entries;
+  int stopped_rows = 0;
+  for (size_t k = 0; k < rows.size(); ++k) {
+    const bool stopped = IsStoppedState(rows[k].state);
+    stopped_rows += stopped ? 1 : 0;
+    if (stopped && (k == 0 || !IsStoppedState(rows[k - 1].state))) entries.push_back(k);
+  }
+  ASSERT_GE(entries.size(), 1u);
+  ASSERT_LT(entries.back(), rows.size());
+  EXPECT_EQ(json["n_pstop"].get<int>(), static_cast<int>(entries.size()));
+  ASSERT_EQ(stops.size(), entries.size());
+  int by_cause = 0;
+  for (const auto& [cause, n] : json["n_pstop_by_cause"].items()) by_cause += n.get<int>();
+  EXPECT_EQ(by_cause, static_cast<int>(entries.size()));
+  for (size_t i = 0; i < entries.size(); ++i) {
+    SCOPED_TRACE("stop " + std::to_string(i));
+    size_t k = entries[i];
+    EXPECT_NEAR(stops[i]["t_trigger"].get<double>(), rows[k].t, 1e-9);
+    while (k < rows.size() && rows[k].state == "PROTECTIVE_STOP") ++k;
+    if (k < rows.size() && rows[k].state == "HOLD") {
+      EXPECT_NEAR(stops[i]["t_standstill"].get<double>(), rows[k].t, 1e-9);
+      EXPECT_EQ(rows[k].alpha_text, "0.0000");
+    }
+    while (k < rows.size() && IsStoppedState(rows[k].state)) ++k;
+    if (i == 0) {
+      EXPECT_LT(k, rows.size()) << "the first stop must end in this run";
+    }
+    if (k < rows.size()) {
+      EXPECT_NEAR(stops[i]["t_resume"].get<double>(), rows[k].t, 1e-9);
+    } else {
+      EXPECT_TRUE(stops[i]["t_resume"].is_null());
+    }
+  }
+  EXPECT_NEAR(json["pstop_time_total"].get<double>(), stopped_rows * dt, 1e-9);
+  EXPECT_NEAR(summary.safety.pstop_time_total, stopped_rows * dt, 1e-9);
+
+  // alpha: its mean, and the fraction of steps below 1 (alpha is written to 1e-4).
+  double alpha_sum = 0.0;
+  int below_one = 0, ambiguous = 0;
+  for (const LogRow& r : rows) {
+    alpha_sum += r.alpha;
+    if (r.alpha_text != "1.0000") {
+      ++below_one;
+    } else if (r.state != "NOMINAL") {
+      ++ambiguous;  // written as 1.0000, < 1 unless the controller is NOMINAL
+    }
+  }
+  EXPECT_NEAR(json["alpha_mean"].get<double>(), alpha_sum / rows.size(), 5e-5);
+  EXPECT_GT(below_one, 30);
+  const double fraction = json["time_scaled_fraction"].get<double>();
+  EXPECT_GE(fraction, below_one / 600.0 - 1e-12);
+  EXPECT_LE(fraction, (below_one + ambiguous) / 600.0 + 1e-12);
+  EXPECT_EQ(json["n_interventions"].get<int>(), static_cast<int>(std::lround(fraction * 600)));
 }
 
 TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
@@ -267,10 +506,52 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
   // 0.4 s: updates at t_observed <= 0.2 s (6); 1.0 and 2.0 s lie beyond the run.
   const nlohmann::json& h = p["horizons"]["0.4"];
   EXPECT_EQ(h["num_updates"], 6);
-  EXPECT_GE(h["coverage"].get<double>(), 0.0);
-  EXPECT_LE(h["coverage"].get<double>(), 1.0);
   EXPECT_GT(h["mpjpe"].get<double>(), 0.0);
   EXPECT_LT(h["mpjpe"].get<double>(), 0.5);
+  // The summary's prediction numbers are the means of predictions.csv's rows (one per update;
+  // the horizon's columns empty where it ends beyond the run), its latencies their mean, median
+  // and maximum; a row's coverage is a whole number of the 17 body-part joints.
+  {
+    std::istringstream csv(ReadFile(options.out_dir / "predictions.csv"));
+    std::string csv_line;
+    std::getline(csv, csv_line);
+    const std::vector<std::string> names = Fields(csv_line);
+    auto column = [&](const std::string& name) {
+      const auto it = std::find(names.begin(), names.end(), name);
+      EXPECT_NE(it, names.end()) << name;
+      return static_cast<size_t>(it - names.begin());
+    };
+    const size_t c_latency = column("latency_ms"), c_cov = column("coverage_0.4"),
+                 c_mpjpe = column("mpjpe_0.4"), c_radius = column("radius_0.4"),
+                 c_cov1 = column("coverage_1.0");
+    std::vector<double> latency;
+    double coverage = 0.0, mpjpe = 0.0, radius = 0.0;
+    int with_horizon = 0;
+    while (std::getline(csv, csv_line)) {
+      const std::vector<std::string> f = Fields(csv_line);
+      ASSERT_EQ(f.size(), names.size()) << csv_line;
+      latency.push_back(std::stod(f[c_latency]));
+      EXPECT_EQ(f[c_cov1], "") << csv_line;
+      if (f[c_cov].empty()) continue;
+      const double c = std::stod(f[c_cov]);
+      EXPECT_NEAR(c * 17, std::round(c * 17), 1e-4) << csv_line;
+      coverage += c;
+      mpjpe += std::stod(f[c_mpjpe]);
+      radius += std::stod(f[c_radius]);
+      ++with_horizon;
+    }
+    ASSERT_EQ(latency.size(), 15u);
+    ASSERT_EQ(with_horizon, 6);
+    EXPECT_NEAR(h["coverage"].get<double>(), coverage / 6, 1e-6);
+    EXPECT_NEAR(h["mpjpe"].get<double>(), mpjpe / 6, 1e-6);
+    EXPECT_NEAR(h["region_radius_mean"].get<double>(), radius / 6, 1e-6);
+    std::sort(latency.begin(), latency.end());
+    double latency_sum = 0.0;
+    for (double l : latency) latency_sum += l;
+    EXPECT_NEAR(p["latency_ms"]["mean"].get<double>(), latency_sum / 15, 1e-3);
+    EXPECT_NEAR(p["latency_ms"]["median"].get<double>(), latency[7], 1e-3);
+    EXPECT_NEAR(p["latency_ms"]["max"].get<double>(), latency.back(), 1e-3);
+  }
   // At least the smallest body radius plus Z_d.
   EXPECT_GT(h["region_radius_mean"].get<double>(), 0.06 + 0.02);
   EXPECT_EQ(p["horizons"]["1.0"]["num_updates"], 0);
@@ -281,10 +562,31 @@ TEST_F(RunTest, PredictorFillsTheLogColumnsAndTheSummary) {
   EXPECT_EQ(again.predictor.forecaster, ForecasterKind::kGp);
 }
 
-TEST_F(RunTest, SameSeedGivesTheSameLog) {
-  const Scenario scenario = ShortScenario("duration: 0.6", "duration: 0.2");
-  const std::string first = RunLog(scenario, Options());
-  EXPECT_EQ(RunLog(scenario, Options()), first);
+// With a `vary:` section the seed draws the person's placement: the same seed gives the same
+// log, another seed another placement and another log.
+TEST_F(RunTest, SameSeedGivesTheSameLogAndAnotherSeedAnother) {
+  Scenario scenario = ShortScenario("duration: 0.6",
+                                    "duration: 0.2\nvary:\n"
+                                    "  position_x: [1.0, 1.4]\n"
+                                    "  yaw_deg: [160, 200]");
+  scenario.seed = 1;
+  RunOptions options = Options();
+  const std::string first = RunLog(scenario, options);
+  const Scenario drawn_first = ReadScenario(options.out_dir / "scenario.yaml");
+  EXPECT_EQ(RunLog(scenario, options), first);
+  scenario.seed = 2;
+  const std::string second = RunLog(scenario, options);
+  const Scenario drawn_second = ReadScenario(options.out_dir / "scenario.yaml");
+  EXPECT_NE(second, first);
+  EXPECT_NE(drawn_second.person.position.x(), drawn_first.person.position.x());
+  for (const Scenario* s : {&drawn_first, &drawn_second}) {
+    EXPECT_GE(s->person.position.x(), 1.0);
+    EXPECT_LE(s->person.position.x(), 1.4);
+  }
+  // The logs differ in the separation (the d column), not only in some bookkeeping.
+  const std::vector<LogRow> a = ParseLog(first), b = ParseLog(second);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_NE(a.back().d, b.back().d);
 }
 
 // The forecast computed ahead on a second thread is the one a sequential run computes.
@@ -606,6 +908,28 @@ TEST_F(RunTest, WithoutThePersonInTheWayTheTaskIsNominal) {
   const nlohmann::json json = foresight::testing::LoadJson(options.out_dir / "summary.json");
   EXPECT_EQ(json["success"], true);
   EXPECT_NEAR(json["slowdown"].get<double>(), 1.0, 1e-9);
+  // cycle_times against the log's cycles column (the count after the step's advance): cycle i
+  // completed in the step of the first row counting i + 1 cycles, at that row's t + dt.
+  const std::vector<LogRow> rows = ParseLog(ReadFile(options.out_dir / "log.csv"));
+  ASSERT_EQ(rows.size(), 800u);
+  const std::vector<double> cycle_times = json["cycle_times"].get<std::vector<double>>();
+  ASSERT_EQ(static_cast<int>(cycle_times.size()), summary.task_cycles);
+  EXPECT_EQ(rows.back().cycles, summary.task_cycles);
+  EXPECT_EQ(json["task_cycles"], summary.task_cycles);
+  int cycles = 0;
+  for (const LogRow& r : rows) {
+    ASSERT_GE(r.cycles, cycles) << r.t;
+    ASSERT_LE(r.cycles, cycles + 1) << r.t;
+    if (r.cycles == cycles + 1) {
+      EXPECT_NEAR(cycle_times[cycles], r.t + 0.01, 1e-9) << "cycle " << cycles;
+      if (cycles > 0) {
+        EXPECT_GT(cycle_times[cycles], cycle_times[cycles - 1]);
+      }
+      cycles = r.cycles;
+    }
+  }
+  EXPECT_EQ(cycles, summary.task_cycles);
+  EXPECT_NEAR(*summary.t_task, cycle_times[summary.cycles_nominal - 1], 1e-12);
 }
 
 TEST_F(RunTest, NominalTaskIsTheRolloutAtFullSpeed) {

@@ -34,8 +34,22 @@ robot:
     - [0.45, -0.25, 0.85]
 )";
 
+// The running test's scratch folder, emptied once per test (ScratchDir empties it on every call,
+// which would remove anything a test put there before calling ErrorOf, such as a data root).
+std::filesystem::path CaseDir() {
+  static std::string test;
+  static std::filesystem::path dir;
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  if (name != test) {
+    dir = ScratchDir();
+    test = name;
+  }
+  return dir;
+}
+
 std::filesystem::path Write(const std::string& text, const std::string& name = "case.yaml") {
-  const auto path = ScratchDir() / name;
+  const auto path = CaseDir() / name;
   std::ofstream(path) << text;
   return path;
 }
@@ -331,14 +345,27 @@ robot:
 }
 
 TEST(ScenarioTest, MissingRecordingIsAnErrorBeforeAnyRun) {
-  // A data root whose dataset/ has no S9 files.
-  const auto root = ScratchDir() / "empty_root";
+  // A data root whose dataset/S9 holds other recordings but not walking_1 (walking_2, and
+  // walking_1 under another subject).
+  const auto root = CaseDir() / "root_without_walking_1";
+  const std::filesystem::path real = DataRoot() / "dataset";
   std::filesystem::create_directories(root / "dataset" / "S9");
+  std::filesystem::create_directories(root / "dataset" / "S11");
+  std::filesystem::copy_file(real / "S9" / "walking_2.txt.gz",
+                             root / "dataset" / "S9" / "walking_2.txt.gz");
+  std::filesystem::copy_file(real / "S11" / "walking_1.txt.gz",
+                             root / "dataset" / "S11" / "walking_1.txt.gz");
   const std::string message = ErrorOf(kMinimal, root);
+  ASSERT_TRUE(std::filesystem::is_directory(root / "dataset" / "S9"));  // still there
   EXPECT_EQ(message,
             "2:12: recording S9/walking_1 (data.subject, data.action, data.subaction) "
             "not found under " +
                 (root / "dataset").string());
+  // The control: the same root with the recording added reads without error.
+  std::filesystem::copy_file(real / "S9" / "walking_1.txt.gz",
+                             root / "dataset" / "S9" / "walking_1.txt.gz");
+  EXPECT_EQ(ErrorOf(kMinimal, root), "");
+  EXPECT_EQ(ReadScenario(Write(kMinimal), root).data.sequence.subject, "S9");
 }
 
 TEST(ScenarioTest, DurationLongerThanTheRecordingIsOutOfRange) {

@@ -6,7 +6,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -264,6 +266,72 @@ TEST(AssessSsmTest, InterpolatesEndPointVelocities) {
   EXPECT_NEAR(a.directed_speed, 0.5, kTolerance);
 }
 
+// Axes that touch (the human point on the robot's axis) leave no direction from the robot to the
+// person: the pair takes the robot's full speed, not its component along some direction.
+TEST(AssessSsmTest, TouchingAxesTakeTheFullSpeed) {
+  OneArm arm;
+  const SsmOptions fixed = FixedRule(1.6);
+  arm.velocity[0] = {Vector3d(0.3, -0.4, 0), Vector3d(0.3, -0.4, 0)};  // 0.5 m/s
+  arm.nominal[0] = {Vector3d(0, 0.6, 0.8), Vector3d(0, 0.6, 0.8)};     // 1 m/s
+  arm.human[0].p0 = arm.human[0].p1 = Vector3d(0, 0, 0.5);
+  const double lookahead = 0.01;
+  const SsmAssessment a =
+      AssessSsm(arm.robot, arm.velocity, arm.nominal, arm.human, fixed, lookahead);
+  EXPECT_NEAR(a.min_separation, -0.15, kTolerance);  // the radii overlap entirely
+  EXPECT_EQ(a.p_W_robot, a.p_W_human);
+  EXPECT_NEAR(a.directed_speed, 0.5, kTolerance);
+  const double s_p = CalcProtectiveSeparation(0.5, fixed);
+  EXPECT_NEAR(a.protective_separation, s_p, kTolerance);
+  EXPECT_TRUE(a.violation);
+  EXPECT_NEAR(a.max_violation_depth, s_p + 0.15, kTolerance);
+  EXPECT_NEAR(a.alpha_now, CalcCurrentSpeedScale(-0.15 - (1.6 + 1.0) * lookahead, 1.0, fixed),
+              kTolerance);
+  EXPECT_NEAR(a.resume_clearance, -0.15 - CalcProtectiveSeparation(0.3 * 1.0, fixed), kTolerance);
+  // The control: the same person 1 mm off the axis, behind the robot's motion, gets v_dir = 0.
+  arm.human[0].p0 = arm.human[0].p1 = Vector3d(-0.0006, 0.0008, 0.5);
+  const SsmAssessment b =
+      AssessSsm(arm.robot, arm.velocity, arm.nominal, arm.human, fixed, lookahead);
+  EXPECT_NEAR(b.directed_speed, 0.0, kTolerance);
+  EXPECT_NEAR(b.protective_separation, CalcProtectiveSeparation(0.0, fixed), kTolerance);
+}
+
+// Without robot or without human capsules there is no pair: nothing is near, nothing violated,
+// full speed; the robot's speed is still reported.
+TEST(AssessSsmTest, EmptyCapsuleSetsHaveNoPair) {
+  OneArm arm;
+  arm.velocity[0] = {Vector3d(0, 0, 0), Vector3d(0.6, 0.8, 0)};
+  const SsmOptions options;
+  auto expect_no_pair = [](const SsmAssessment& a) {
+    EXPECT_EQ(a.min_separation, std::numeric_limits<double>::infinity());
+    EXPECT_EQ(a.robot_index, -1);
+    EXPECT_EQ(a.human_index, -1);
+    EXPECT_FALSE(a.violation);
+    EXPECT_EQ(a.max_violation_depth, -std::numeric_limits<double>::infinity());
+    EXPECT_EQ(a.alpha_now, 1.0);
+    EXPECT_EQ(a.resume_clearance, std::numeric_limits<double>::infinity());
+    EXPECT_EQ(a.directed_speed, 0.0);
+  };
+  {
+    SCOPED_TRACE("no human");
+    const SsmAssessment a = AssessSsm(arm.robot, arm.velocity, arm.nominal, {}, options, 0.01);
+    expect_no_pair(a);
+    EXPECT_NEAR(a.max_robot_speed, 1.0, kTolerance);
+    EXPECT_TRUE(a.min_separation_by_human.empty());
+  }
+  {
+    SCOPED_TRACE("no robot");
+    const SsmAssessment a = AssessSsm({}, {}, {}, arm.human, options, 0.01);
+    expect_no_pair(a);
+    EXPECT_EQ(a.max_robot_speed, 0.0);
+    ASSERT_EQ(a.min_separation_by_human.size(), 1u);
+    EXPECT_EQ(a.min_separation_by_human[0], std::numeric_limits<double>::infinity());
+  }
+  {
+    SCOPED_TRACE("neither");
+    expect_no_pair(AssessSsm({}, {}, {}, {}, options));
+  }
+}
+
 TEST(AssessSsmTest, RejectsSizeMismatch) {
   OneArm arm;
   arm.velocity.clear();
@@ -293,10 +361,14 @@ TEST(AssessSsmTest, EveryQuantityIsTheExtremeOverAllPairs) {
     const SsmOptions options;
     const double lookahead = 0.01;
     const SsmAssessment all = AssessSsm(robot, v, v_nom, human, options, lookahead);
-    double alpha = 1.0, depth = -1e300, clearance = 1e300, d_min = 1e300;
+    double alpha = 1.0, depth = -1e300, clearance = 1e300, d_min = 1e300, speed = 0.0;
     bool violation = false;
     double alpha_closest = 1.0;
+    SsmAssessment closest;
+    int closest_robot = -1, closest_human = -1;
+    std::vector<double> by_human(human.size(), 1e300);
     for (size_t i = 0; i < robot.size(); ++i) {
+      speed = std::max({speed, v[i].v0.norm(), v[i].v1.norm()});
       for (size_t j = 0; j < human.size(); ++j) {
         const SsmAssessment one =
             AssessSsm(std::span(&robot[i], 1), std::span(&v[i], 1), std::span(&v_nom[i], 1),
@@ -305,9 +377,13 @@ TEST(AssessSsmTest, EveryQuantityIsTheExtremeOverAllPairs) {
         depth = std::max(depth, one.max_violation_depth);
         clearance = std::min(clearance, one.resume_clearance);
         violation = violation || one.violation;
+        by_human[j] = std::min(by_human[j], one.min_separation);
         if (one.min_separation < d_min) {
           d_min = one.min_separation;
           alpha_closest = one.alpha_now;
+          closest = one;
+          closest_robot = static_cast<int>(i);
+          closest_human = static_cast<int>(j);
         }
       }
     }
@@ -316,6 +392,18 @@ TEST(AssessSsmTest, EveryQuantityIsTheExtremeOverAllPairs) {
     EXPECT_NEAR(all.resume_clearance, clearance, kTolerance);
     EXPECT_NEAR(all.min_separation, d_min, kTolerance);
     EXPECT_EQ(all.violation, violation);
+    EXPECT_NEAR(all.max_robot_speed, speed, kTolerance);
+    // The closest pair's own numbers.
+    EXPECT_EQ(all.robot_index, closest_robot);
+    EXPECT_EQ(all.human_index, closest_human);
+    EXPECT_NEAR(all.directed_speed, closest.directed_speed, kTolerance);
+    EXPECT_NEAR(all.protective_separation, closest.protective_separation, kTolerance);
+    EXPECT_TRUE((all.p_W_robot - closest.p_W_robot).isZero(kTolerance));
+    EXPECT_TRUE((all.p_W_human - closest.p_W_human).isZero(kTolerance));
+    ASSERT_EQ(all.min_separation_by_human.size(), human.size());
+    for (size_t j = 0; j < human.size(); ++j) {
+      EXPECT_NEAR(all.min_separation_by_human[j], by_human[j], kTolerance) << j;
+    }
     if (alpha_closest > alpha + 1e-6) ++closest_pair_was_not_binding;
   }
   // The cases must include ones where the closest pair does not decide alpha.

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -109,10 +110,12 @@ TEST(EvaluationTest, ZeroVelocityReproducesTheP2Table) {
   for (int i = 0; i < 8; ++i) EXPECT_NEAR(at[i], mean11[i], 0.005 + 1e-9) << "11-action mean";
 }
 
-// evaluation.md 7.5: zero-velocity ADE/FDE on the P1 windows. The check values were computed on
-// 2214 windows (with S11/sittingdown_2, gone from this copy); ours are on 2137, so they must agree
-// within a few percent, not to two decimals.
-TEST(EvaluationTest, ZeroVelocityP1AdeFdeNearTheCheckValues) {
+// evaluation.md 7.5: zero-velocity ADE/FDE on the P1 windows. The check values there were
+// computed on 2214 windows (with S11/sittingdown_2, gone from this copy); this copy has 2137, so
+// the library's numbers are compared with the same numbers computed here window by window (FK
+// of the archive frames, the last observed frame repeated) and pinned to this copy's values
+// (kZeroVelocityP1 below); the published ones agree only to a few percent.
+TEST(EvaluationTest, ZeroVelocityP1AdeFdeMatchAnIndependentCalculation) {
   const MotionSet test = LoadMotions(testing::DataRoot(), TestSubjects(Protocol::kP1));
   const TestWindowSelection selection = SelectP1TestWindows(test);
   ASSERT_EQ(selection.num_windows(), 2137);
@@ -120,17 +123,64 @@ TEST(EvaluationTest, ZeroVelocityP1AdeFdeNearTheCheckValues) {
   const P1Result r = EvaluateP1(methods, test, selection, EvaluationOptions{});
   const ProbabilisticWindowMetrics& m = r.methods.at(0).summary.all.mean;
   ASSERT_EQ(m.trajectory.size(), 2u);
-  const double tol = 0.03;  // relative
-  EXPECT_NEAR(m.trajectory[0].ade, 0.3613, tol * 0.3613);
-  EXPECT_NEAR(m.trajectory_upsampled[0].ade, 0.3624, tol * 0.3624);
-  EXPECT_NEAR(m.trajectory[0].fde, 0.5114, tol * 0.5114);
-  EXPECT_NEAR(m.trajectory[1].ade, 0.4671, tol * 0.4671);
-  EXPECT_NEAR(m.trajectory_upsampled[1].ade, 0.4678, tol * 0.4678);
-  EXPECT_NEAR(m.trajectory[1].fde, 0.6421, tol * 0.6421);
-  EXPECT_EQ(m.trajectory[0].apd, 0.0);
+  ASSERT_EQ(m.trajectory_upsampled.size(), 2u);
+
+  // The same numbers by hand: per window, the distance of every future frame's 48 kept-joint
+  // coordinates from the last observed frame's; ADE its mean over the horizon (over the x2
+  // upsampled truth for the upsampled ADE), FDE its value at the horizon; means over windows.
+  const int H = selection.window.num_input_frames, F = selection.window.num_output_frames;
+  ASSERT_EQ(F, 50);
+  const std::array<int, 2> horizons = {25, 50};
+  std::array<double, 2> ade{}, ade_up{}, fde{};
+  for (const WindowRef& ref : selection.windows) {
+    const Eigen::MatrixXd& values = test.motions.at(ref.sequence).values;
+    // The last observed frame as a sample: its 6D features decoded (Gram-Schmidt makes the
+    // archive's not quite orthonormal exp-map matrices orthonormal: ~1e-8 m from its FK).
+    const PositionSamples last = FeaturesToPositions(
+        Representation::kSixD,
+        {EncodeFeatures(Representation::kSixD, values.middleCols(ref.start + H - 1, 1))});
+    const PositionTrajectory truth = TruePositions(values.middleCols(ref.start + H, F));
+    Eigen::RowVectorXd x(3 * kNumKeptPositions);
+    Eigen::MatrixXd y(F, 3 * kNumKeptPositions);
+    for (int j = 0; j < kNumKeptPositions; ++j) {
+      for (int c = 0; c < 3; ++c) {
+        x(3 * j + c) = last(0, 0, j, c);
+        for (int t = 0; t < F; ++t) y(t, 3 * j + c) = truth(t, j, c);
+      }
+    }
+    for (int h = 0; h < 2; ++h) {
+      const int n = horizons[h];
+      const Eigen::VectorXd d = (y.topRows(n).rowwise() - x).rowwise().norm();
+      ade[h] += d.mean();
+      fde[h] += d(n - 1);
+      const Eigen::MatrixXd up = UpsampleTrajectory(y.topRows(n));
+      ade_up[h] += (up.rowwise() - x).rowwise().norm().mean();
+    }
+  }
+  const double num_windows = selection.num_windows();
+  for (int h = 0; h < 2; ++h) {
+    SCOPED_TRACE(horizons[h]);
+    EXPECT_NEAR(m.trajectory[h].ade, ade[h] / num_windows, 1e-9);
+    EXPECT_NEAR(m.trajectory[h].fde, fde[h] / num_windows, 1e-9);
+    EXPECT_NEAR(m.trajectory_upsampled[h].ade, ade_up[h] / num_windows, 1e-9);
+    EXPECT_EQ(m.trajectory_upsampled[h].fde, m.trajectory[h].fde);
+    EXPECT_EQ(m.trajectory[h].apd, 0.0);  // one sample
+  }
+  // This copy's values (computed once with the library and the calculation above): 1 s ADE, its
+  // upsampled form, FDE, then the same at 2 s [m].
+  const double kZeroVelocityP1[2][3] = {{0.357177, 0.358345, 0.502971},
+                                        {0.458587, 0.459296, 0.627065}};
+  for (int h = 0; h < 2; ++h) {
+    EXPECT_NEAR(m.trajectory[h].ade, kZeroVelocityP1[h][0], 1e-6) << horizons[h];
+    EXPECT_NEAR(m.trajectory_upsampled[h].ade, kZeroVelocityP1[h][1], 1e-6) << horizons[h];
+    EXPECT_NEAR(m.trajectory[h].fde, kZeroVelocityP1[h][2], 1e-6) << horizons[h];
+  }
+  // And the published check values (2214 windows) within a few percent.
+  EXPECT_NEAR(m.trajectory[0].ade, 0.3613, 0.03 * 0.3613);
+  EXPECT_NEAR(m.trajectory[1].fde, 0.6421, 0.03 * 0.6421);
   std::printf(
-      "zero velocity on %d windows: 1 s ADE %.4f (up %.4f) FDE %.4f; 2 s ADE %.4f (up "
-      "%.4f) FDE %.4f\n",
+      "zero velocity on %d windows: 1 s ADE %.6f (up %.6f) FDE %.6f; 2 s ADE %.6f (up "
+      "%.6f) FDE %.6f\n",
       selection.num_windows(), m.trajectory[0].ade, m.trajectory_upsampled[0].ade,
       m.trajectory[0].fde, m.trajectory[1].ade, m.trajectory_upsampled[1].ade, m.trajectory[1].fde);
 }
@@ -228,9 +278,34 @@ TEST(EvaluationTest, TinyP2RunAndEfficiency) {
   info.protocol = "p2";
   info.options = options;
   const nlohmann::json j = nlohmann::json::parse(P2ResultToJson(r, info));
-  ExpectFiniteCurve(j["methods"]["gp_coherent"]["overall"]["at_report_frames"], 8, "p2 table");
-  EXPECT_NE(P2ResultToMarkdown(r, info).find("Zero Vel (published) | 0.40 | 0.70"),
-            std::string::npos);
+  // metrics.json and the report hold what was computed: each method's curve at the report
+  // frames, and per action its window count and curve (two decimals in the report).
+  const std::string md = P2ResultToMarkdown(r, info);
+  auto row = [](const std::string& name, const Eigen::VectorXd& v) {
+    std::string out = "| " + name + " |";
+    char cell[32];
+    for (int i = 0; i < v.size(); ++i) {
+      std::snprintf(cell, sizeof cell, " %.2f |", v[i]);
+      out += cell;
+    }
+    return out + "\n";
+  };
+  for (const auto& m : r.methods) {
+    SCOPED_TRACE(m.name);
+    const Eigen::VectorXd at = MeanAngleErrorSummary::AtReportFrames(m.summary.table_mean);
+    ASSERT_EQ(at.size(), 8);
+    const nlohmann::json& json_at = j["methods"][m.name]["overall"]["at_report_frames"];
+    ExpectFiniteCurve(json_at, 8, m.name + " p2 table");
+    for (int i = 0; i < 8; ++i) EXPECT_NEAR(json_at[i].get<double>(), at[i], 1e-12) << i;
+    EXPECT_NE(md.find("\n" + row(m.name, at)), std::string::npos) << row(m.name, at) << md;
+    for (std::size_t a = 0; a < m.summary.actions.size(); ++a) {
+      EXPECT_EQ(m.summary.num_windows[a], 2);
+      const std::string action_row =
+          row(m.summary.actions[a] + " | 2",
+              MeanAngleErrorSummary::AtReportFrames(m.summary.action_mean[a]));
+      EXPECT_NE(md.find(action_row), std::string::npos) << action_row;
+    }
+  }
   const WindowRef& ref = selection.windows[0];
   const EfficiencyNumbers e = MeasureEfficiency(
       *predictor, s5.motions[ref.sequence].values.middleCols(ref.start, 50), 5, 2);

@@ -7,9 +7,13 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "common/random_model.h"
@@ -75,9 +79,126 @@ class ModelFileCorruptionTest : public ::testing::Test {
     WriteFileAtomically(p, bytes);
     return p;
   }
+  // The file with its JSON header edited by `edit` (the header length and the checksum made to
+  // match), so that only the edit is wrong. Layout: 8 magic bytes, u32 version, u64 header
+  // length, the header, then the parameters and the checksum.
+  std::filesystem::path WriteWithHeader(const std::function<void(nlohmann::json&)>& edit) {
+    constexpr std::size_t kLengthAt = 8 + 4, kHeaderAt = kLengthAt + 8;
+    std::uint64_t length = 0;
+    std::memcpy(&length, bytes_.data() + kLengthAt, sizeof length);
+    nlohmann::json header = nlohmann::json::parse(bytes_.substr(kHeaderAt, length));
+    edit(header);
+    const std::string text = header.dump(1);
+    const std::uint64_t new_length = text.size();
+    std::string b = bytes_.substr(0, kLengthAt);
+    b.append(reinterpret_cast<const char*>(&new_length), sizeof new_length);
+    b += text;
+    b += bytes_.substr(kHeaderAt + length);
+    return Write(b, true);
+  }
+  // The message LoadPredictorModel throws for p ("" if it loads).
+  static std::string LoadError(const std::filesystem::path& p) {
+    try {
+      LoadPredictorModel(p);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
   std::filesystem::path dir_, path_;
   std::string bytes_;
 };
+
+TEST_F(ModelFileCorruptionTest, UnchangedHeaderRewrittenStillLoads) {
+  // The control for the header edits below: re-serialising the header changes nothing.
+  const auto p = WriteWithHeader([](nlohmann::json&) {});
+  EXPECT_EQ(LoadError(p), "");
+  const PredictorModel a = LoadPredictorModel(path_), b = LoadPredictorModel(p);
+  EXPECT_EQ(a.params.data(), b.params.data());
+  EXPECT_EQ(a.norm.mean, b.norm.mean);
+}
+
+TEST_F(ModelFileCorruptionTest, TrailingBytes) {
+  const auto p = Write(bytes_ + "abc", false);
+  EXPECT_THAT(LoadError(p), HasSubstr("bad.fsgp: 3 unexpected bytes after the checksum"));
+}
+
+TEST_F(ModelFileCorruptionTest, HeaderThatIsNotJson) {
+  // The header's first byte '{' becomes '[' : the length and the checksum still match.
+  std::string b = bytes_;
+  ASSERT_EQ(b[8 + 4 + 8], '{');
+  b[8 + 4 + 8] = '[';
+  EXPECT_THAT(LoadError(Write(b, true)), HasSubstr("bad.fsgp: bad JSON header: "));
+  // A header length beyond the end of the file.
+  b = bytes_;
+  const std::uint64_t huge = std::uint64_t{1} << 40;
+  std::memcpy(b.data() + 8 + 4, &huge, sizeof huge);
+  EXPECT_THAT(LoadError(Write(b, true)), HasSubstr("bad.fsgp: truncated: JSON header needs"));
+}
+
+TEST_F(ModelFileCorruptionTest, MissingFields) {
+  for (const char* key : {"config", "num_groups", "representation", "active", "norm_mean",
+                          "norm_std", "feature_mean", "window", "provenance", "calibration"}) {
+    SCOPED_TRACE(key);
+    const auto p = WriteWithHeader([&](nlohmann::json& h) {
+      ASSERT_TRUE(h.contains(key));
+      h.erase(key);
+    });
+    EXPECT_THAT(LoadError(p), HasSubstr("bad.fsgp: missing field '" + std::string(key) + "'"));
+  }
+  const auto p = WriteWithHeader([](nlohmann::json& h) { h["window"].erase("stride"); });
+  EXPECT_THAT(LoadError(p), HasSubstr("bad.fsgp: missing field 'window.stride'"));
+  const auto q = WriteWithHeader([](nlohmann::json& h) { h["config"].erase("num_latents"); });
+  EXPECT_THAT(LoadError(q), HasSubstr("bad.fsgp: missing field 'config.num_latents'"));
+}
+
+TEST_F(ModelFileCorruptionTest, WrongTypes) {
+  auto error_with = [&](const std::function<void(nlohmann::json&)>& edit) {
+    return LoadError(WriteWithHeader(edit));
+  };
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["num_groups"] = "96"; }),
+              HasSubstr("bad.fsgp: field 'num_groups' must hold whole numbers in range, found "
+                        "\"96\""));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["window"]["stride"] = 1.5; }),
+              HasSubstr("bad.fsgp: field 'window.stride' must hold whole numbers in range, found "
+                        "1.5"));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["config"]["num_inducing"] = -8.0; }),
+              HasSubstr("bad.fsgp: field 'config.num_inducing' must hold whole numbers"));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["representation"] = 6; }),
+              HasSubstr("bad.fsgp: field 'representation' has the wrong type (number)"));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["norm_std"] = "wide"; }),
+              HasSubstr("bad.fsgp: field 'norm_std' has the wrong type (string)"));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["norm_mean"][0] = "x"; }),
+              HasSubstr("bad.fsgp: field 'norm_mean' has the wrong type (array)"));
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["window"] = 12; }),
+              HasSubstr("bad.fsgp: missing field 'window.num_input_frames'"));
+  // One entry fewer than the representation needs.
+  EXPECT_THAT(error_with([](nlohmann::json& h) { h["feature_mean"].erase(0); }),
+              HasSubstr("bad.fsgp: wrong sizes: feature_mean has "));
+}
+
+TEST_F(ModelFileCorruptionTest, NanOrInfParameters) {
+  // The parameters end right before the 4-byte checksum; one of them becomes NaN, then +inf,
+  // with a valid checksum.
+  for (const double bad :
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    SCOPED_TRACE(bad);
+    std::string b = bytes_;
+    std::memcpy(b.data() + b.size() - 4 - 3 * sizeof(double), &bad, sizeof bad);
+    EXPECT_THAT(LoadError(Write(b, true)), HasSubstr("bad.fsgp: parameters hold NaN or Inf"));
+  }
+  // In the header JSON has no NaN: nlohmann writes it as null, which a number field refuses...
+  EXPECT_THAT(LoadError(WriteWithHeader([](nlohmann::json& h) { h["norm_mean"][3] = nullptr; })),
+              HasSubstr("bad.fsgp: field 'norm_mean' has the wrong type (array)"));
+  EXPECT_THAT(LoadError(WriteWithHeader([](nlohmann::json& h) { h["norm_std"][3] = 0.0; })),
+              HasSubstr("bad.fsgp: wrong sizes: FeatureNormalization::std[3] = 0.000000; must be "
+                        "finite and > 0"));
+  // ... except the one that may be NaN: the best validation NLL of a run without validation.
+  const auto p =
+      WriteWithHeader([](nlohmann::json& h) { h["provenance"]["best_val_nll"] = nullptr; });
+  ASSERT_EQ(LoadError(p), "");
+  EXPECT_TRUE(std::isnan(LoadPredictorModel(p).provenance.best_val_nll));
+}
 
 TEST_F(ModelFileCorruptionTest, Truncated) {
   const auto p = Write(bytes_.substr(0, bytes_.size() / 2), false);
@@ -144,27 +265,68 @@ TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
   }
 }
 
+// Monte Carlo with a fixed seed, N = 50 000 draws per group and mode. The sample variance along
+// a fixed direction has a relative standard error of sqrt(2 / N) = 0.0063: along every
+// eigenvector of the forecast covariance and along every step (the marginals) it must lie within
+// 3 % (4.7 standard errors), so a covariance 5 % too large or too small in any of these
+// directions fails (7.9 standard errors off). After whitening with the forecast covariance
+// (L^-1 Y, L L^T = Sigma) the sample correlations have a standard error of 1 / sqrt(N) = 0.0045:
+// within 0.025 (5.6 standard errors; 1225 pairs). The mean: every step within 4.7 standard errors.
+// The draws come from the forecast of groups 5 and 60 alone (every group is sampled on its own,
+// so this is the same sampler at 1/48 of the cost of drawing all 96 groups).
 TEST(ForecastTest, SampleMomentsMatchTheForecast) {
   const MotionPredictor predictor(testing::MakeRandomModel());
-  const Forecast f = predictor.CalcForecast(PastValues(300));
-  const int N = 10000;
-  for (const int g : {5, 60}) {
+  const Forecast full = predictor.CalcForecast(PastValues(300));
+  const std::vector<int> groups = {5, 60};
+  Forecast f = full;
+  f.num_groups = static_cast<int>(groups.size());
+  f.mean.resize(full.num_steps, f.num_groups);
+  f.noise_var.resize(full.num_steps, f.num_groups);
+  f.psi.resize(full.num_steps, static_cast<Eigen::Index>(full.num_latents) * f.num_groups);
+  for (int k = 0; k < f.num_groups; ++k) {
+    f.mean.col(k) = full.mean.col(groups[k]);
+    f.noise_var.col(k) = full.noise_var.col(groups[k]);
+    f.psi.middleCols(k * full.num_latents, full.num_latents) =
+        full.psi.middleCols(groups[k] * full.num_latents, full.num_latents);
+    ASSERT_EQ(f.CalcCovariance(k), full.CalcCovariance(groups[k]));
+  }
+  const int N = 50000;
+  const double kVarianceTolerance = 0.03, kCorrelationTolerance = 0.025, kMeanZ = 4.7;
+  for (int g = 0; g < f.num_groups; ++g) {
     for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
+      SCOPED_TRACE("group " + std::to_string(groups[g]) + ", " + SamplingModeToString(mode));
       const Eigen::MatrixXd Y = MotionPredictor::SampleGroup(f, g, {N, mode, 3}).transpose();
       ASSERT_EQ(Y.rows(), f.num_steps);
       ASSERT_EQ(Y.cols(), N);
-      const Eigen::VectorXd mean = Y.rowwise().mean();
-      const Eigen::MatrixXd centred = Y.colwise() - mean;
-      const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);
       Eigen::MatrixXd expected = f.CalcCovariance(g);
       if (mode == SamplingMode::kIndependent) {
         expected = Eigen::MatrixXd(expected.diagonal().asDiagonal());
       }
-      const double scale = expected.diagonal().maxCoeff();
-      // Monte Carlo: the sd of a covariance entry is about scale * sqrt(2 / N) = 0.014 scale.
-      EXPECT_TRUE(testing::CompareMatrices(cov, expected, 0.08 * scale))
-          << "group " << g << ", " << SamplingModeToString(mode);
-      EXPECT_TRUE(testing::CompareMatrices(mean, f.mean.col(g), 0.08 * std::sqrt(scale)));
+      const Eigen::VectorXd mean = Y.rowwise().mean();
+      const Eigen::VectorXd z_mean =
+          (mean - f.mean.col(g)).cwiseQuotient((expected.diagonal() / N).cwiseSqrt());
+      EXPECT_LT(z_mean.cwiseAbs().maxCoeff(), kMeanZ);
+      const Eigen::MatrixXd centred = Y.colwise() - mean;
+      const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);
+      // The relative error of the sample variance along each row of `directions`.
+      auto worst_variance_error = [&](const Eigen::MatrixXd& directions) {
+        const Eigen::VectorXd sample = (directions * cov * directions.transpose()).diagonal();
+        const Eigen::VectorXd exact = (directions * expected * directions.transpose()).diagonal();
+        return (sample.cwiseQuotient(exact).array() - 1.0).abs().maxCoeff();
+      };
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(expected);
+      ASSERT_GT(eig.eigenvalues().minCoeff(), 0.0);
+      EXPECT_LT(worst_variance_error(eig.eigenvectors().transpose()), kVarianceTolerance);
+      const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(f.num_steps, f.num_steps);
+      EXPECT_LT(worst_variance_error(identity), kVarianceTolerance);
+      // L^-1 cov L^-T.
+      const Eigen::LLT<Eigen::MatrixXd> llt(expected);
+      ASSERT_EQ(llt.info(), Eigen::Success);
+      const Eigen::MatrixXd half = llt.matrixL().solve(cov);
+      Eigen::MatrixXd correlation = llt.matrixL().solve(half.transpose());
+      EXPECT_LT((correlation.diagonal().array() - 1.0).abs().maxCoeff(), kVarianceTolerance);
+      correlation.diagonal().setZero();
+      EXPECT_LT(correlation.cwiseAbs().maxCoeff(), kCorrelationTolerance);
     }
   }
 }

@@ -6,6 +6,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -349,6 +350,34 @@ TEST(GpCholesky, NonFiniteInducingInputFailsWithMessage) {
   EXPECT_FALSE(st.ok);
   EXPECT_NE(st.message.find("K_uu"), std::string::npos) << st.message;
   EXPECT_TRUE(std::isnan(ws.elbo));
+  // A failed evaluation leaves the parameters as they were (bit for bit, the NaN included).
+  ASSERT_EQ(params.data().size(), before.size());
+  EXPECT_EQ(std::memcmp(params.data().data(), before.data(), sizeof(double) * before.size()), 0);
+}
+
+// theta's (m, C) are written only if every latent's update succeeds: a step that fails at the
+// last latent leaves the first latent's (m, C) unchanged too.
+TEST(GpNaturalGradient, FailedStepLeavesTheParameters) {
+  const GpConfig config = SmallConfig(true, true);
+  const Problem p = MakeProblem(config);
+  GpParameters params = RandomParameters(p);
+  const GpLayout& layout = params.layout();
+  GpWorkspace ws(config, 16);
+  ASSERT_TRUE(CalcGroupElbo(config, layout, params.group(0), p.XB, p.YB, 40, &ws, nullptr).ok);
+  const VectorXd before = params.data();
+  // The control: the same step without the fault moves latent 0's mean.
+  {
+    GpParameters moved = params;
+    GpWorkspace ws_copy = ws;
+    ASSERT_TRUE(ApplyNaturalGradientStep(config, layout, 1.0, &ws_copy, moved.group(0)).ok);
+    EXPECT_GT((moved.view(0).m().col(0) - params.view(0).m().col(0)).cwiseAbs().maxCoeff(), 1e-6);
+  }
+  ws.lambda_hat[1] = -MatrixXd::Identity(config.num_inducing, config.num_inducing);
+  const GpEvalStatus st = ApplyNaturalGradientStep(config, layout, 1.0, &ws, params.group(0));
+  EXPECT_FALSE(st.ok);
+  EXPECT_NE(st.message.find("latent 1"), std::string::npos) << st.message;
+  EXPECT_NE(st.message.find("not positive definite"), std::string::npos) << st.message;
+  EXPECT_EQ(std::memcmp(params.data().data(), before.data(), sizeof(double) * before.size()), 0);
 }
 
 TEST(GpCholesky, IndefiniteKernelMatrixTakesRetryPathAndFails) {

@@ -201,14 +201,31 @@ TEST_P(GpSmallFixture, NaturalGradientStep) {
   const GpConfig& config = params.config();
   const GpLayout& layout = params.layout();
   GpWorkspace ws(config, 16);
-  // The starting natural form equals the fixture's.
   const auto& raw = variant_["raw"];
   const auto& ng = variant_["expected"]["ngd"];
   ASSERT_TRUE(CalcGroupElbo(config, layout, params.group(0), xb_, yb_, num_data_, &ws, nullptr).ok);
+  // The starting natural form equals the fixture's: a step of length 0 (on a copy of the block)
+  // leaves in ws the natural parameters the library computes from the loaded (m, C), and maps
+  // them back to the same (m, C).
+  {
+    const GpParameters copy = params;
+    std::vector<double> block(copy.group(0), copy.group(0) + layout.size);
+    const GpEvalStatus st0 = ApplyNaturalGradientStep(config, layout, 0.0, &ws, block.data());
+    ASSERT_TRUE(st0.ok) << st0.message;
+    EXPECT_TRUE(CompareMatricesRelative(ws.h.transpose(), JsonToMatrix(raw["natural_vec"]),
+                                        kSmallTolerance));
+    const GpConstBlockView v0(config, layout, block.data());
+    for (int l = 0; l < config.num_latents; ++l) {
+      EXPECT_TRUE(CompareMatricesRelative(-0.5 * ws.lambda[l], Slice(raw["natural_mat"], l),
+                                          kSmallTolerance))
+          << l;
+      EXPECT_TRUE(CompareMatricesRelative(v0.C(l), copy.view(0).C(l), 1e-12)) << l;
+    }
+    EXPECT_TRUE(CompareMatricesRelative(v0.m(), copy.view(0).m(), 1e-12));
+  }
   const GpEvalStatus st =
       ApplyNaturalGradientStep(config, layout, ng["lr"].get<double>(), &ws, params.group(0));
   ASSERT_TRUE(st.ok) << st.message;
-  (void)raw;
   const GpConstBlockView v = params.view(0);
   EXPECT_TRUE(
       CompareMatricesRelative(ws.h.transpose(), JsonToMatrix(ng["natural_vec"]), kSmallTolerance));

@@ -199,12 +199,18 @@ TEST(Train, KMeansFindsSeparatedClusters) {
     for (int j = 0; j < 3; ++j) best = std::min(best, (c.col(j) - truth.col(k)).norm());
     EXPECT_LT(best, 0.05) << k;
   }
-  // Fewer distinct points than clusters: coincident centres are pulled apart.
+  // Fewer distinct points than clusters: coincident centres are pulled apart by ~1e-6 (train.h),
+  // far beyond rounding (a nudge of a few ulps, 1e-16, would leave K_uu singular to working
+  // precision) and still at the data.
   MatrixXd same = MatrixXd::Ones(2, 10);
   const MatrixXd c2 = CalcKMeans(same, 4, 10, 2);
+  double closest = 1e300, farthest_from_data = 0.0;
   for (int a = 0; a < 4; ++a) {
-    for (int b = 0; b < a; ++b) EXPECT_GT((c2.col(a) - c2.col(b)).norm(), 0.0);
+    farthest_from_data = std::max(farthest_from_data, (c2.col(a) - same.col(0)).norm());
+    for (int b = 0; b < a; ++b) closest = std::min(closest, (c2.col(a) - c2.col(b)).norm());
   }
+  EXPECT_GT(closest, 1e-8);
+  EXPECT_LT(farthest_from_data, 1e-5);
 }
 
 TEST(Train, OptionsAndDataAreChecked) {

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -90,9 +91,57 @@ TEST_P(MetricsFixtureTest, KdeNllPerJoint) {
           << expected(t, j);
     }
   }
-  const Eigen::MatrixXd clipped = nll.cwiseMin(20.0);
-  EXPECT_TRUE(CompareMatrices(clipped, JsonToMatrix(c().expected["kde_nll_clipped"]),
-                              kNllTolerance * 20.0));
+}
+
+// The clipping is the library's (CalcProbabilisticWindowMetrics with options.kde.clip): its
+// per-frame sums and its clipped count against the fixture's unclipped NLL clipped here, at the
+// default 20 (also against the fixture's own clipped values), at a clip inside the case's range
+// of values and with clipping off.
+TEST_P(MetricsFixtureTest, KdeNllClipIsAppliedByTheLibrary) {
+  const Eigen::MatrixXd expected = JsonToMatrix(c().expected["kde_nll"]);
+  const Eigen::MatrixXd expected_clipped20 = JsonToMatrix(c().expected["kde_nll_clipped"]);
+  ASSERT_EQ(expected_clipped20.rows(), expected.rows());
+  ASSERT_EQ(expected_clipped20.cols(), expected.cols());
+  std::vector<double> values(expected.data(), expected.data() + expected.size());
+  std::sort(values.begin(), values.end());
+  // Half way between two neighbouring values from the median on that are well apart, so that
+  // which side a value falls on does not depend on the last digits.
+  std::size_t i = values.size() / 2;
+  while (i + 1 < values.size() && values[i + 1] - values[i] < 1e-3) ++i;
+  ASSERT_LT(i + 1, values.size());
+  const double inside = 0.5 * (values[i] + values[i + 1]);
+  for (const double clip : {20.0, inside, std::numeric_limits<double>::infinity()}) {
+    SCOPED_TRACE(c().name + ", clip " + std::to_string(clip));
+    ProbabilisticMetricsOptions options;
+    options.kde.clip = clip;
+    options.compute_crps = false;
+    options.compute_coverage = false;
+    options.compute_trajectory = false;
+    const ProbabilisticWindowMetrics m =
+        CalcProbabilisticWindowMetrics(c().samples, c().truth, options);
+    ASSERT_EQ(m.kde_nll_sum16.size(), expected.rows());
+    ASSERT_EQ(m.kde_nll_sum14.size(), expected.rows());
+    int num_clipped = 0;
+    for (int t = 0; t < expected.rows(); ++t) {
+      double sum16 = 0.0, sum14 = 0.0, tolerance = 0.0;
+      for (int j = 0; j < expected.cols(); ++j) {
+        const double e = std::min(expected(t, j), clip);
+        if (clip == 20.0) {
+          EXPECT_NEAR(e, expected_clipped20(t, j), 1e-12) << t << " " << j;
+        }
+        num_clipped += expected(t, j) > clip ? 1 : 0;
+        sum16 += e;
+        if (j != kHipPositions[0] && j != kHipPositions[1]) sum14 += e;
+        tolerance += kNllTolerance * std::max(1.0, std::abs(e));
+      }
+      EXPECT_NEAR(m.kde_nll_sum16[t], sum16, tolerance) << "t = " << t;
+      EXPECT_NEAR(m.kde_nll_sum14[t], sum14, tolerance) << "t = " << t;
+    }
+    EXPECT_EQ(m.num_kde_nll_clipped, num_clipped);
+    if (clip == 20.0) {
+      EXPECT_EQ(num_clipped, c().expected["n_clipped"].get<int>());
+    }
+  }
 }
 
 TEST_P(MetricsFixtureTest, WindowMetricsMatchSumsFractionsAndMeans) {
