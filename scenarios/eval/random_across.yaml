@@ -1,5 +1,5 @@
 # A randomised family: a person and clip of the test subjects across the table, drawn with the start frame, placement,
-# replay speed and mirroring from the seed.
+# replay speed, mirroring and the sensing (latency, dropped frames, position noise) from the seed.
 name: random_across
 seed: 1
 data:
@@ -47,3 +47,6 @@ vary:                         # a new person, clip, start and placement for ever
   yaw_deg: [150, 210]
   speed: [0.8, 1.2]            # the replay's pace (resampled)
   mirror: 0.5                  # half the people mirrored left to right
+  latency: [0, 0.12]           # [s] the observation is 0 to 3 frames old
+  dropout: [0, 0.2]            # probability a 25 Hz observation is lost
+  position_noise: [0, 0.03]    # [m] per-axis sd of the observed joints (Z_d follows)

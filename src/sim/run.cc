@@ -189,6 +189,7 @@ RunSummary RunScenario(const Scenario& given, const RunOptions& options) {
       continue;
     }
     if (name == "video.mp4" && writes_video) continue;
+    if (name == "predictions.csv" && state.prediction_metrics != nullptr) continue;
     not_replaced += (not_replaced.empty() ? "" : ", ") + name;
   }
   if (!not_replaced.empty()) {

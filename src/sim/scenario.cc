@@ -180,8 +180,9 @@ const std::vector<std::string> kTopKeys = {
     "name",  "seed",       "physics_timestep", "control_period", "data", "person",
     "robot", "controller", "recording",        "predictor",      "vary", "sensing"};
 const std::vector<std::string> kSensingKeys = {"latency", "dropout", "position_noise"};
-const std::vector<std::string> kVaryKeys = {"clips",   "start_frame", "position_x", "position_y",
-                                            "yaw_deg", "speed",       "mirror"};
+const std::vector<std::string> kVaryKeys = {"clips",   "start_frame",   "position_x", "position_y",
+                                            "yaw_deg", "speed",         "mirror",     "latency",
+                                            "dropout", "position_noise"};
 const std::vector<std::string> kClipKeys = {"subject", "action", "subaction"};
 const std::vector<std::string> kDataKeys = {"subject",  "action", "subaction", "start_frame",
                                             "duration", "speed",  "mirror"};
@@ -564,6 +565,11 @@ void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* pr
 }  // namespace
 
 // [lo, hi] with lo <= hi, both within [min, max].
+// Z_d with a position noise of sd per axis: at least its 95 % radius.
+double DerivedHumanUncertainty(double human_uncertainty, double sd) {
+  return std::max(human_uncertainty, kPositionNoiseKappa * sd);
+}
+
 DrawRange ReadRange(const Reader& r, const YAML::Node& node, const std::string& path, double min,
                     double max, const std::string& unit) {
   if (!node.IsSequence() || node.size() != 2) {
@@ -650,6 +656,22 @@ void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::pa
     vary->mirror = r.Double(n, "vary.mirror");
     r.Range(*vary->mirror >= 0.0 && *vary->mirror <= 1.0, n, "vary.mirror",
             "a probability in [0, 1]");
+  }
+  if (Reader::Has(node, "latency")) {
+    vary->latency = ReadRange(r, node["latency"], "vary.latency", 0, 1, " s");
+    if (std::ceil(vary->latency->lo / kReplayKeyframeDt - 1e-6) >
+        std::floor(vary->latency->hi / kReplayKeyframeDt + 1e-6)) {
+      const YAML::Node n = node["latency"];
+      r.Fail(n.Mark(), "'vary.latency' = [" + n[0].Scalar() + ", " + n[1].Scalar() +
+                           "] holds no multiple of 0.04 s (25 Hz frames); it must include one");
+    }
+  }
+  if (Reader::Has(node, "dropout")) {
+    vary->dropout = ReadRange(r, node["dropout"], "vary.dropout", 0, 0.9, "");
+  }
+  if (Reader::Has(node, "position_noise")) {
+    vary->position_noise =
+        ReadRange(r, node["position_noise"], "vary.position_noise", 0, 0.2, " m");
   }
   if (data_root.empty()) return;
   // The fastest replay is the shortest.
@@ -777,11 +799,13 @@ Scenario ParseScenario(const std::string& yaml_text, const std::filesystem::path
   }
   if (Reader::Has(root, "controller")) ReadController(r, root["controller"], &s.controller);
   // Z_d is the uncertainty of the observed position: with noise, the noise's 95 % radius
-  // (2.80 sd per axis) unless the scenario gives Z_d itself.
-  if (s.sensing.position_noise > 0.0 &&
-      !(Reader::Has(root, "controller") && Reader::Has(root["controller"], "human_uncertainty"))) {
-    s.controller.ssm.human_uncertainty = std::max(s.controller.ssm.human_uncertainty,
-                                                  kPositionNoiseKappa * s.sensing.position_noise);
+  // (2.80 sd per axis) unless the scenario gives Z_d itself; a drawn noise derives it when drawn.
+  const bool zd_given =
+      Reader::Has(root, "controller") && Reader::Has(root["controller"], "human_uncertainty");
+  if (!zd_given) {
+    s.controller.ssm.human_uncertainty =
+        DerivedHumanUncertainty(s.controller.ssm.human_uncertainty, s.sensing.position_noise);
+    s.vary.derive_human_uncertainty = s.vary.position_noise.has_value();
   }
   if (Reader::Has(root, "recording")) ReadRecording(r, root["recording"], &s.recording);
   const YAML::Node predictor_node = root["predictor"];
@@ -857,6 +881,20 @@ Scenario DrawScenarioVariations(const Scenario& scenario) {
   if (vary.yaw) s.person.yaw = uniform(*vary.yaw);
   if (vary.speed) s.data.speed = uniform(*vary.speed);
   if (vary.mirror) s.data.mirror = std::uniform_real_distribution<double>(0, 1)(rng) < *vary.mirror;
+  if (vary.latency) {
+    const auto lo = static_cast<long long>(std::ceil(vary.latency->lo / kReplayKeyframeDt - 1e-6));
+    const auto hi = static_cast<long long>(std::floor(vary.latency->hi / kReplayKeyframeDt + 1e-6));
+    s.sensing.latency = kReplayKeyframeDt *
+                        static_cast<double>(std::uniform_int_distribution<long long>(lo, hi)(rng));
+  }
+  if (vary.dropout) s.sensing.dropout = uniform(*vary.dropout);
+  if (vary.position_noise) {
+    s.sensing.position_noise = uniform(*vary.position_noise);
+    if (vary.derive_human_uncertainty) {
+      s.controller.ssm.human_uncertainty =
+          DerivedHumanUncertainty(s.controller.ssm.human_uncertainty, s.sensing.position_noise);
+    }
+  }
   s.vary = {};
   return s;
 }
@@ -905,6 +943,8 @@ std::string WriteScenarioYaml(const Scenario& s) {
       << HumanSpeedRuleToString(ssm.human_speed_rule);
   out << YAML::Key << "scaling_law" << YAML::Value << ScalingLawToString(ssm.scaling_law);
   for (const std::string& key : kSsmDoubleKeys) {
+    // Still to be derived from a drawn noise: read back, it must be derived again.
+    if (key == "human_uncertainty" && s.vary.derive_human_uncertainty) continue;
     out << YAML::Key << key << YAML::Value << YamlNum(*SsmField(&ssm, key));
   }
   PredictiveOptions predictive = s.controller.predictive;
@@ -972,6 +1012,9 @@ std::string WriteScenarioYaml(const Scenario& s) {
     range("yaw_deg", vary.yaw, 1.0 / kDegreesToRadians);
     range("speed", vary.speed, 1.0);
     if (vary.mirror) out << YAML::Key << "mirror" << YAML::Value << YamlNum(*vary.mirror);
+    range("latency", vary.latency, 1.0);
+    range("dropout", vary.dropout, 1.0);
+    range("position_noise", vary.position_noise, 1.0);
     out << YAML::EndMap;
   }
 

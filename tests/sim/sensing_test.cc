@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -143,6 +144,57 @@ TEST(SensingScenarioTest, PositionNoiseIsReadCheckedAndDerivesZd) {
                         "[0, 0.2] m"));
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "sensing:\n  position_noise: -0.01\n"),
               HasSubstr("'sensing.position_noise' = -0.01 is out of range"));
+}
+
+// vary.latency / dropout / position_noise: drawn inside their ranges from the seed (latency in
+// whole 25 Hz frames), Z_d derived from each drawn noise unless given, and an undrawn scenario
+// written and read back draws the same.
+TEST(SensingScenarioTest, VaryDrawsTheSensingAndDerivesZdPerDraw) {
+  const std::string text = std::string(kMinimal) +
+                           "vary:\n  latency: [0.03, 0.13]\n  dropout: [0.1, 0.2]\n"
+                           "  position_noise: [0.01, 0.04]\n";
+  const Scenario s = ParseScenario(text, "s.yaml");
+  ASSERT_TRUE(s.vary.latency && s.vary.dropout && s.vary.position_noise);
+  EXPECT_TRUE(s.vary.derive_human_uncertainty);
+  const Scenario back = ParseScenario(WriteScenarioYaml(s), "back.yaml");
+  EXPECT_TRUE(back.vary.derive_human_uncertainty);
+  std::set<double> latencies;
+  bool noise_differs = false;
+  double first_noise = -1.0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    Scenario a = s, b = back;
+    a.seed = b.seed = seed;
+    const Scenario d = DrawScenarioVariations(a);
+    EXPECT_EQ(WriteScenarioYaml(DrawScenarioVariations(b)), WriteScenarioYaml(d)) << seed;
+    const double frames = d.sensing.latency / 0.04;
+    EXPECT_NEAR(frames, std::round(frames), 1e-9) << d.sensing.latency;
+    EXPECT_GE(d.sensing.latency, 0.04 - 1e-12);  // 0.03 holds no frame: 1, 2 or 3 frames
+    EXPECT_LE(d.sensing.latency, 0.12 + 1e-12);
+    latencies.insert(std::round(frames));
+    EXPECT_GE(d.sensing.dropout, 0.1);
+    EXPECT_LE(d.sensing.dropout, 0.2);
+    EXPECT_GE(d.sensing.position_noise, 0.01);
+    EXPECT_LE(d.sensing.position_noise, 0.04);
+    EXPECT_DOUBLE_EQ(d.controller.ssm.human_uncertainty,
+                     std::max(0.02, 2.80 * d.sensing.position_noise));
+    if (first_noise < 0.0) first_noise = d.sensing.position_noise;
+    noise_differs |= d.sensing.position_noise != first_noise;
+  }
+  EXPECT_EQ(latencies, (std::set<double>{1, 2, 3}));
+  EXPECT_TRUE(noise_differs);
+
+  // A Z_d the scenario gives stays, whatever the noise drawn.
+  Scenario given = ParseScenario(text + "controller:\n  human_uncertainty: 0.03\n", "s.yaml");
+  EXPECT_FALSE(given.vary.derive_human_uncertainty);
+  given.seed = 5;
+  EXPECT_EQ(DrawScenarioVariations(given).controller.ssm.human_uncertainty, 0.03);
+
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "vary:\n  latency: [0.01, 0.03]\n"),
+              HasSubstr("'vary.latency' = [0.01, 0.03] holds no multiple of 0.04 s"));
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "vary:\n  dropout: [0, 0.95]\n"),
+              HasSubstr("'vary.dropout' = [0, 0.95] is out of range; must be within [0, 0.9]"));
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "vary:\n  position_noise: [0.3, 0.4]\n"),
+              HasSubstr("'vary.position_noise' = [0.3, 0.4] is out of range"));
 }
 
 constexpr const char* kShortScenario = R"(

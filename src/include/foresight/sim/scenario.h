@@ -191,8 +191,16 @@ struct ScenarioVariations {
   std::optional<DrawRange> yaw;          ///< person.yaw [rad] (YAML: yaw_deg, in degrees)
   std::optional<DrawRange> speed;        ///< data.speed, within [0.25, 4]
   std::optional<double> mirror;          ///< probability of data.mirror = true, [0, 1]
+  // What the sensing observes (sensing.*, within the fixed keys' ranges):
+  std::optional<DrawRange> latency;         ///< [s], a whole number of 25 Hz frames is drawn
+  std::optional<DrawRange> dropout;         ///< probability, [0, 0.9]
+  std::optional<DrawRange> position_noise;  ///< [m], [0, 0.2]
+  /// The scenario does not set controller.human_uncertainty: Z_d is derived from the drawn
+  /// position_noise (max(Z_d, 2.80 sd)), and the written YAML leaves Z_d out while undrawn.
+  bool derive_human_uncertainty = false;
   bool empty() const {
-    return clips.empty() && !start_frame && !position_x && !position_y && !yaw && !speed && !mirror;
+    return clips.empty() && !start_frame && !position_x && !position_y && !yaw && !speed &&
+           !mirror && !latency && !dropout && !position_noise;
   }
 };
 
