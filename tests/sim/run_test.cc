@@ -34,40 +34,14 @@
 #include "foresight/sim/run_loop.h"
 #include "foresight/sim/scenario.h"
 #include "mujoco_fixture.h"
+#include "scenario_texts.h"
 
 namespace foresight::sim {
 namespace {
 
 using ::testing::HasSubstr;
 
-constexpr const char* kShortScenario = R"(
-name: short
-physics_timestep: 0.002
-control_period: 0.01
-data:
-  subject: S9
-  action: directions
-  subaction: 1
-  start_frame: 0
-  duration: 0.6
-person:
-  position: [1.2, 0.0, 0.0]
-  yaw_deg: 180
-robot:
-  waypoints:
-    - [0.45, 0.25, 0.85]
-    - [0.40, 0.00, 1.05]
-  dwell_time: 0.1
-controller:
-  mode: none
-recording:
-  video: true
-  width: 96
-  height: 72
-  fps: 10
-predictor:
-  samples: 16
-)";
+using test_scenarios::kShortRun;
 
 // log.csv's columns (run.h).
 constexpr size_t kLogColumns = 19;
@@ -143,7 +117,7 @@ class RunTest : public testing::MujocoTest {
  protected:
   Scenario ShortScenario(const std::string& extra_replace_from = "",
                          const std::string& extra_replace_to = "") {
-    std::string text = kShortScenario;
+    std::string text = kShortRun;
     if (!extra_replace_from.empty()) {
       text.replace(text.find(extra_replace_from), extra_replace_from.size(), extra_replace_to);
     }

@@ -12,6 +12,7 @@
 
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
+#include "scenario_texts.h"
 
 namespace foresight::sim {
 namespace {
@@ -21,18 +22,7 @@ using ::foresight::testing::ScratchDir;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
-// A valid minimal scenario; line numbers below refer to it.
-constexpr const char* kMinimal = R"(data:
-  subject: S9
-  action: walking
-  duration: 3.0
-person:
-  position: [1.0, 0.0, 0.0]
-robot:
-  waypoints:
-    - [0.45, 0.25, 0.85]
-    - [0.45, -0.25, 0.85]
-)";
+using test_scenarios::kMinimal;  // line numbers below refer to it
 
 // The running test's scratch folder, emptied once per test (ScratchDir empties it on every call,
 // which would remove anything a test put there before calling ErrorOf, such as a data root).

@@ -19,6 +19,7 @@
 #include "foresight/sim/run.h"
 #include "foresight/sim/scenario.h"
 #include "mujoco_fixture.h"
+#include "scenario_texts.h"
 
 namespace foresight::sim {
 namespace {
@@ -91,17 +92,7 @@ TEST(ObservationNoiseTest, TheRootPoseMovesWithTheRootJoint) {
   EXPECT_EQ(pose.X_WH.linear(), before.X_WH.linear());
 }
 
-constexpr const char* kMinimal = R"(data:
-  subject: S9
-  action: walking
-  duration: 3.0
-person:
-  position: [1.0, 0.0, 0.0]
-robot:
-  waypoints:
-    - [0.45, 0.25, 0.85]
-    - [0.45, -0.25, 0.85]
-)";
+using test_scenarios::kMinimal;
 
 std::string ErrorOf(const std::string& text) {
   try {
@@ -197,27 +188,7 @@ TEST(SensingScenarioTest, VaryDrawsTheSensingAndDerivesZdPerDraw) {
               HasSubstr("'vary.position_noise' = [0.3, 0.4] is out of range"));
 }
 
-constexpr const char* kShortScenario = R"(
-name: short
-data:
-  subject: S9
-  action: walking
-  subaction: 1
-  start_frame: 0
-  duration: 1.0
-person:
-  position: [1.0, 0.0, 0.0]
-  yaw_deg: 180
-robot:
-  waypoints:
-    - [0.45, 0.25, 0.85]
-    - [0.40, 0.00, 1.05]
-  dwell_time: 0.1
-controller:
-  mode: none
-recording:
-  video: false
-)";
+using test_scenarios::kShortRun;
 
 // Column c of every data row of a CSV text.
 std::vector<std::string> Column(const std::string& csv, int c) {
@@ -241,10 +212,9 @@ class SensingRunTest : public testing::MujocoTest {};
 // be identical, while what the controller assessed (log.csv's d) and what the GP forecast from
 // (its noisy root poses: predictions.csv) differ.
 TEST_F(SensingRunTest, NoiseReachesTheControllerAndTheForecastNotTheMetrics) {
-  const Scenario plain =
-      ParseScenario(kShortScenario, "short.yaml", foresight::testing::DataRoot());
+  const Scenario plain = ParseScenario(kShortRun, "short.yaml", foresight::testing::DataRoot());
   // The same Z_d in both (the noise would raise it, and with it ISO's S_p of the metrics).
-  std::string noisy_text = std::string(kShortScenario) + "sensing:\n  position_noise: 0.03\n";
+  std::string noisy_text = std::string(kShortRun) + "sensing:\n  position_noise: 0.03\n";
   const std::string mode = "  mode: none\n";
   noisy_text.replace(noisy_text.find(mode), mode.size(), mode + "  human_uncertainty: 0.02\n");
   const Scenario noisy = ParseScenario(noisy_text, "short.yaml", foresight::testing::DataRoot());
