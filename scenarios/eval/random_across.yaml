@@ -47,6 +47,6 @@ vary:                         # a new person, clip, start and placement for ever
   yaw_deg: [150, 210]
   speed: [0.8, 1.2]            # the replay's pace (resampled)
   mirror: 0.5                  # half the people mirrored left to right
-  latency: [0, 0.12]           # [s] the observation is 0 to 3 frames old
+  latency: [0, 0.08]           # [s] 0 to 2 frames old (3 or more: every forecast is stale, 3.3)
   dropout: [0, 0.2]            # probability a 25 Hz observation is lost
   position_noise: [0, 0.03]    # [m] per-axis sd of the observed joints (Z_d follows)

@@ -284,7 +284,10 @@ std::vector<SweepJob> ReadSweepJobFile(const fs::path& dir) {
       job.scenario_path = e.at("scenario_path").get<std::string>();
       job.controller = e.at("controller").get<std::string>();
       job.seed = e.at("seed").get<int>();
-      job.out_dir = e.at("out_dir").get<std::string>();
+      // Where the run is now: under DIR, wherever DIR was moved or copied to since (jobs.json's
+      // out_dir is where it was written).
+      job.out_dir = fs::absolute(dir).lexically_normal() / "runs" / job.scenario / job.controller /
+                    ("seed" + std::to_string(job.seed));
       jobs.push_back(std::move(job));
     }
     return jobs;

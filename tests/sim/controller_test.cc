@@ -689,6 +689,27 @@ TEST(PredictiveControllerTest, StaleOrMissingForecastFallsBackToTheReactiveLaw) 
   }
 }
 
+// 3.3's "older than 2 frames" counts whole frames: an observation 2 frames and 30 ms old (a
+// sensing latency of 2 frames, between updates) is used; 3 frames old is stale.
+TEST(PredictiveControllerTest, StalenessCountsWholeFrames) {
+  PandaTask task;
+  const PlanPreview plan(task.trajectory, task.model);
+  for (const auto& [age, stale] :
+       {std::pair{0.0, false}, std::pair{0.079, false}, std::pair{0.08, false},
+        std::pair{0.11, false}, std::pair{0.12, true}, std::pair{0.15, true}}) {
+    SCOPED_TRACE("age " + std::to_string(age));
+    auto gp = MakeSafetyController(Predictive());
+    ControllerInput input;
+    input.t = 1.0;
+    input.dt = 0.01;
+    input.robot = RobotInput(plan);
+    input.human = ScriptedOccupancy([](double) { return std::nullopt; }, 1.0 - age);
+    const ControllerOutput out = gp->Update(input);
+    EXPECT_EQ(out.fallback, stale);
+    EXPECT_EQ(out.fallback_reason, stale ? "stale" : "");
+  }
+}
+
 TEST(PredictiveControllerTest, FailedOrNanForecastStops) {
   PandaTask task;
   const PlanPreview plan(task.trajectory, task.model);

@@ -128,6 +128,13 @@ TEST(SweepTest, JobsScenariosAndControllers) {
   EXPECT_THAT(sbatch, HasSubstr("SLURM_ARRAY_TASK_ID"));
   EXPECT_THAT([&] { ReadSweepJobFile(out / "runs"); },
               ThrowsMessage<InputError>(HasSubstr("jobs.json")));
+  // Moved elsewhere (copied back from a cluster's scratch, say), its runs are where it is now.
+  const fs::path moved = scratch / "moved";
+  fs::rename(out, moved);
+  const auto again = ReadSweepJobFile(moved);
+  ASSERT_EQ(again.size(), jobs.size());
+  EXPECT_EQ(again[11].out_dir, fs::absolute(moved) / "runs" / "b" / "gp" / "seed3");
+  EXPECT_EQ(again[11].scenario_path, jobs[11].scenario_path);
 }
 
 TEST(SweepTest, RunFolderStatesAndRows) {

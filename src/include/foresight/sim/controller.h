@@ -88,7 +88,10 @@ struct PredictiveOptions {
   double stop_hold = 0.0;
   /// True: alpha = min(ISO alpha_now, alpha_pred) (ISO compliance plus anticipation, 4.3).
   bool iso_floor = false;
-  /// A forecast whose newest observation is older than this is stale (3.3: 2 frames) [s].
+  /// A forecast whose newest observation is older than this, counted in whole frames of
+  /// step_dt, is stale (3.3: 2 frames) [s]. The time since the current frame began does not
+  /// count: with a sensing latency of 2 frames the observation is 0.08-0.11 s old at the control
+  /// steps, 2 frames, not stale; one dropped frame more makes it so.
   double max_prediction_age = 0.08;
   // Reroute (safety.md 5).
   bool reroute = true;                ///< try detours at all

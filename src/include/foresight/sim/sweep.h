@@ -50,6 +50,8 @@ std::vector<std::string> RunArguments(const SweepJob& job, std::span<const std::
 /// written atomically.
 void WriteSweepJobFiles(std::span<const SweepJob> jobs, const std::filesystem::path& dir,
                         const std::string& program, std::span<const std::string> extra);
+/// The jobs of DIR/jobs.json, their run folders under DIR as it is now (DIR/runs/<scenario>/
+/// <controller>/seed<N>): a sweep folder moved or copied elsewhere still collects.
 /// @throws InputError naming DIR/jobs.json if it is missing or malformed
 std::vector<SweepJob> ReadSweepJobFile(const std::filesystem::path& dir);
 
