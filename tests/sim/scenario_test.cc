@@ -38,6 +38,15 @@ std::filesystem::path CaseDir() {
   return dir;
 }
 
+// The controller section's keys as the errors list them.
+const std::string kControllerKeys =
+    "mode, human_speed_rule, scaling_law, iso_floor, reroute, reroute_max_candidates, "
+    "human_speed, reaction_time, braking_deceleration, max_stop_time, intrusion_distance, "
+    "human_uncertainty, robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
+    "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
+    "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, reroute_lift, "
+    "reroute_shift)";
+
 std::filesystem::path Write(const std::string& text, const std::string& name = "case.yaml") {
   const auto path = CaseDir() / name;
   std::ofstream(path) << text;
@@ -201,15 +210,8 @@ robot: {waypoints: [[0.45, 0.25, 0.85], [0.45, -0.25, 0.85]]}
 }
 
 TEST(ScenarioTest, UnknownKeyNamesLineColumnSectionAndKnownKeys) {
-  EXPECT_EQ(
-      ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
-      "12:3: unknown key 'reaction_tme' in controller (known keys: mode, human_speed_rule, "
-      "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
-      "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
-      "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
-      "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
-      "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
-      "reroute_lift, reroute_shift)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  reaction_tme: 0.1\n"),
+            "12:3: unknown key 'reaction_tme' in controller (known keys: " + kControllerKeys);
   EXPECT_EQ(
       ErrorOf(std::string(kMinimal) + "sede: 3\n"),
       "11:1: unknown key 'sede' in the scenario (known keys: name, seed, physics_timestep, "
@@ -250,15 +252,8 @@ person:
   position: [1.0, 0.0]
 )";
   EXPECT_EQ(ErrorOf(bad_vector), "6:13: 'person.position' must be a list of 3 numbers [x, y, z]");
-  EXPECT_EQ(
-      ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
-      "11:13: 'controller' must be a mapping of keys (known keys: mode, human_speed_rule, "
-      "scaling_law, iso_floor, reroute, reroute_max_candidates, human_speed, reaction_time, "
-      "braking_deceleration, max_stop_time, intrusion_distance, human_uncertainty, "
-      "robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
-      "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
-      "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, "
-      "reroute_lift, reroute_shift)");
+  EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller: reactive\n"),
+            "11:13: 'controller' must be a mapping of keys (known keys: " + kControllerKeys);
   EXPECT_EQ(ErrorOf(std::string(kMinimal) + "controller:\n  mode: predictive\n"),
             "12:9: 'controller.mode' = 'predictive'; must be one of none, reactive, "
             "constant_velocity, gp, oracle");
@@ -313,17 +308,9 @@ TEST(ScenarioTest, OutOfRangeValuesNameKeyAndRange) {
 )";
   EXPECT_EQ(ErrorOf(subject),
             "2:12: 'data.subject' = 'S4'; must be one of S1, S5, S6, S7, S8, S9, S11");
-  const std::string far_waypoint = R"(data:
-  subject: S9
-  action: walking
-  duration: 3.0
-person:
-  position: [1.0, 0.0, 0.0]
-robot:
-  waypoints:
-    - [0.45, 0.25, 0.85]
-    - [1.2, 0.0, 0.85]
-)";
+  std::string far_waypoint = kMinimal;  // its second waypoint out of reach
+  const std::string second = "    - [0.45, -0.25, 0.85]";
+  far_waypoint.replace(far_waypoint.find(second), second.size(), "    - [1.2, 0.0, 0.85]");
   EXPECT_THAT(ErrorOf(far_waypoint),
               StartsWith("10:7: 'robot.waypoints[1]' is out of range: 1.22"));
   EXPECT_THAT(ErrorOf(far_waypoint), HasSubstr("beyond the Panda's reach of 0.855 m"));
