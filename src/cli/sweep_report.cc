@@ -132,8 +132,9 @@ fs::path WriteSweepReport(const fs::path& dir, const sim::SweepTables& tables) {
   for (const std::string& c : shown) html += "<th>" + sim::HtmlHeading(c) + "</th>";
   html += "<th>report</th></tr>\n";
   for (const sim::SweepRow& r : tables.rows) {
-    const std::string link = "runs/" + r.job.scenario + "/" + r.job.controller + "/seed" +
-                             std::to_string(r.job.seed) + "/report.html";
+    const std::string link =
+        (sim::SweepRunFolder(r.job.scenario, r.job.controller, r.job.seed) / "report.html")
+            .generic_string();
     html += "<tr><td>" + sim::HtmlEscape(r.job.scenario) + "</td><td>" +
             sim::HtmlEscape(r.job.controller) + "</td><td class=\"num\">" +
             std::to_string(r.job.seed) + "</td><td>" + sim::RunFolderStateToString(r.state) +

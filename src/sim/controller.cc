@@ -358,7 +358,7 @@ class PredictiveController final : public SafetyController {
     // Age in whole frames (3.3's "older than 2 frames"): the time since the current frame began
     // does not count, or a latency of 2 frames would make most steps stale.
     const double age = input.t - human.t_observed;
-    const double frames_old = std::floor(age / human.step_dt + kTimeSlack / human.step_dt);
+    const double frames_old = std::floor((age + kTimeSlack) / human.step_dt);
     if (human.predicted.empty() || frames_old * human.step_dt > p.max_prediction_age + kTimeSlack) {
       out.fallback = true;
       out.fallback_reason = human.predicted.empty() ? "missing" : "stale";

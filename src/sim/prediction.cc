@@ -233,7 +233,7 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   const int oldest = options_.root_motion ? std::max(0, keyframe - num_poses + 1) : keyframe;
   for (int k = oldest; k <= keyframe; ++k) {
     replay.CalcKeyframePose(k, &pose);
-    if (noise != nullptr) noise->Apply(k, &pose);
+    if (noise != nullptr) pose.X_WH.translation() += noise->RootOffset(k);
     past_X_WH.push_back(pose.X_WH);
   }
 

@@ -13,6 +13,7 @@
 #include <random>
 #include <sstream>
 #include <string_view>
+#include <utility>
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
@@ -564,12 +565,18 @@ void ReadPredictor(const Reader& r, const YAML::Node& node, PredictorOptions* pr
 
 }  // namespace
 
-// [lo, hi] with lo <= hi, both within [min, max].
 // Z_d with a position noise of sd per axis: at least its 95 % radius.
 double DerivedHumanUncertainty(double human_uncertainty, double sd) {
   return std::max(human_uncertainty, kPositionNoiseKappa * sd);
 }
 
+// The whole 25 Hz frames [first, last] a latency range holds (first > last: none).
+std::pair<long long, long long> LatencyFrames(const DrawRange& latency) {
+  return {static_cast<long long>(std::ceil(latency.lo / kReplayKeyframeDt - 1e-6)),
+          static_cast<long long>(std::floor(latency.hi / kReplayKeyframeDt + 1e-6))};
+}
+
+// [lo, hi] with lo <= hi, both within [min, max].
 DrawRange ReadRange(const Reader& r, const YAML::Node& node, const std::string& path, double min,
                     double max, const std::string& unit) {
   if (!node.IsSequence() || node.size() != 2) {
@@ -659,8 +666,7 @@ void ReadVary(const Reader& r, const YAML::Node& node, const std::filesystem::pa
   }
   if (Reader::Has(node, "latency")) {
     vary->latency = ReadRange(r, node["latency"], "vary.latency", 0, 1, " s");
-    if (std::ceil(vary->latency->lo / kReplayKeyframeDt - 1e-6) >
-        std::floor(vary->latency->hi / kReplayKeyframeDt + 1e-6)) {
+    if (const auto [first, last] = LatencyFrames(*vary->latency); first > last) {
       const YAML::Node n = node["latency"];
       r.Fail(n.Mark(), "'vary.latency' = [" + n[0].Scalar() + ", " + n[1].Scalar() +
                            "] holds no multiple of 0.04 s (25 Hz frames); it must include one");
@@ -882,10 +888,10 @@ Scenario DrawScenarioVariations(const Scenario& scenario) {
   if (vary.speed) s.data.speed = uniform(*vary.speed);
   if (vary.mirror) s.data.mirror = std::uniform_real_distribution<double>(0, 1)(rng) < *vary.mirror;
   if (vary.latency) {
-    const auto lo = static_cast<long long>(std::ceil(vary.latency->lo / kReplayKeyframeDt - 1e-6));
-    const auto hi = static_cast<long long>(std::floor(vary.latency->hi / kReplayKeyframeDt + 1e-6));
-    s.sensing.latency = kReplayKeyframeDt *
-                        static_cast<double>(std::uniform_int_distribution<long long>(lo, hi)(rng));
+    const auto [first, last] = LatencyFrames(*vary.latency);
+    s.sensing.latency =
+        kReplayKeyframeDt *
+        static_cast<double>(std::uniform_int_distribution<long long>(first, last)(rng));
   }
   if (vary.dropout) s.sensing.dropout = uniform(*vary.dropout);
   if (vary.position_noise) {

@@ -14,16 +14,28 @@ ObservationNoise::ObservationNoise(double sd, std::uint64_t seed) : sd_(sd), see
                          "position noise sd = " + std::to_string(sd) + "; must be finite, >= 0");
 }
 
+// Its own stream per keyframe: the draws of keyframe k do not depend on which others were asked
+// for before (a prefetched forecast, a dropped frame, a stale one held). The root joint (0) takes
+// the stream's first three draws.
+std::uint64_t ObservationNoise::StreamSeed(int keyframe) const {
+  return SplitMix64(SplitMix64(seed_ ^ 0x0b5e0b5eULL) ^ static_cast<std::uint64_t>(keyframe));
+}
+
 Eigen::Matrix3Xd ObservationNoise::Offsets(int keyframe) const {
   Eigen::Matrix3Xd n = Eigen::Matrix3Xd::Zero(3, kNumJoints);
   if (empty()) return n;
-  // Its own stream per keyframe: the draws of keyframe k do not depend on which others were
-  // asked for before (a prefetched forecast, a dropped frame, a stale one held).
-  NormalRng rng(
-      SplitMix64(SplitMix64(seed_ ^ 0x0b5e0b5eULL) ^ static_cast<std::uint64_t>(keyframe)));
+  NormalRng rng(StreamSeed(keyframe));
   for (int j = 0; j < kNumJoints; ++j) {
     for (int a = 0; a < 3; ++a) n(a, j) = sd_ * rng.Next();
   }
+  return n;
+}
+
+Eigen::Vector3d ObservationNoise::RootOffset(int keyframe) const {
+  if (empty()) return Eigen::Vector3d::Zero();
+  NormalRng rng(StreamSeed(keyframe));
+  Eigen::Vector3d n;
+  for (int a = 0; a < 3; ++a) n(a) = sd_ * rng.Next();
   return n;
 }
 

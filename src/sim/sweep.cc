@@ -188,6 +188,10 @@ std::vector<std::string> ParseControllerList(const std::string& list) {
   return out;
 }
 
+fs::path SweepRunFolder(const std::string& scenario, const std::string& controller, int seed) {
+  return fs::path("runs") / scenario / controller / ("seed" + std::to_string(seed));
+}
+
 std::vector<SweepJob> MakeSweepJobs(std::span<const fs::path> scenarios,
                                     std::span<const std::string> controllers, int num_seeds,
                                     const fs::path& out_dir) {
@@ -202,7 +206,7 @@ std::vector<SweepJob> MakeSweepJobs(std::span<const fs::path> scenarios,
         job.scenario_path = fs::absolute(s).lexically_normal();
         job.controller = c;
         job.seed = seed;
-        job.out_dir = root / "runs" / job.scenario / c / ("seed" + std::to_string(seed));
+        job.out_dir = root / SweepRunFolder(job.scenario, c, seed);
         jobs.push_back(std::move(job));
       }
     }
@@ -286,8 +290,8 @@ std::vector<SweepJob> ReadSweepJobFile(const fs::path& dir) {
       job.seed = e.at("seed").get<int>();
       // Where the run is now: under DIR, wherever DIR was moved or copied to since (jobs.json's
       // out_dir is where it was written).
-      job.out_dir = fs::absolute(dir).lexically_normal() / "runs" / job.scenario / job.controller /
-                    ("seed" + std::to_string(job.seed));
+      job.out_dir = fs::absolute(dir).lexically_normal() /
+                    SweepRunFolder(job.scenario, job.controller, job.seed);
       jobs.push_back(std::move(job));
     }
     return jobs;

@@ -90,6 +90,9 @@ TEST(ObservationNoiseTest, TheRootPoseMovesWithTheRootJoint) {
   EXPECT_TRUE(pose.p_WJ.isApprox(before.p_WJ + o, 1e-15));
   EXPECT_TRUE(pose.X_WH.translation().isApprox(before.X_WH.translation() + o.col(0), 1e-15));
   EXPECT_EQ(pose.X_WH.linear(), before.X_WH.linear());
+  // The root's offset alone is the same draw.
+  EXPECT_EQ(noise.RootOffset(2), Eigen::Vector3d(o.col(0)));
+  EXPECT_TRUE(ObservationNoise(0.0, 4).RootOffset(2).isZero(0.0));
 }
 
 using test_scenarios::kMinimal;

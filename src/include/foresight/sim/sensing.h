@@ -27,10 +27,15 @@ class ObservationNoise {
   double sd() const { return sd_; }
   /// The (3 x 32) offsets of keyframe k [m] (zero without noise).
   Eigen::Matrix3Xd Offsets(int keyframe) const;
+  /// The root joint's offset of keyframe k, Offsets(k).col(0), without drawing the others (the
+  /// GP's observed root poses need only it).
+  Eigen::Vector3d RootOffset(int keyframe) const;
   /// Adds keyframe k's offsets to pose->p_WJ, and the root joint's to pose->X_WH's translation.
   void Apply(int keyframe, HumanPose* pose) const;
 
  private:
+  std::uint64_t StreamSeed(int keyframe) const;
+
   double sd_;
   std::uint64_t seed_;
 };

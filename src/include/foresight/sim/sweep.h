@@ -27,6 +27,10 @@ struct SweepJob {
   std::filesystem::path out_dir;        ///< DIR/runs/<scenario>/<controller>/seed<N>, absolute
 };
 
+/// A run's folder inside the sweep folder: runs/<scenario>/<controller>/seed<N> (relative).
+std::filesystem::path SweepRunFolder(const std::string& scenario, const std::string& controller,
+                                     int seed);
+
 /// Scenario files from arguments that are files or folders (a folder gives its *.yaml, sorted).
 /// @throws InputError naming the argument if it does not exist, a folder holds no scenario, or
 ///   two files share a stem
