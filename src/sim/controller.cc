@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -116,6 +117,24 @@ bool IsFinite(const CapsuleVelocity& v) { return v.v0.allFinite() && v.v1.allFin
 template <typename T>
 bool AllFinite(const std::vector<T>& values) {
   return std::all_of(values.begin(), values.end(), [](const T& v) { return IsFinite(v); });
+}
+
+// Which region stopped the slowest plan, for the stop's detail: "right_hand region (radius
+// 0.31 m) at +0.48 s on link6, 0.08 s ahead" (the region's time from the observation, the
+// conflict's from now).
+std::string DescribeConflict(const PlanCheckResult& r, const RegionTimeline& regions,
+                             const std::vector<std::string>& capsule_names) {
+  if (r.pass || r.hit.part < 0) return "";
+  const double t_region = r.hit.step * regions.step_dt();
+  const std::string robot = r.hit.robot >= 0 && r.hit.robot < static_cast<int>(capsule_names.size())
+                                ? capsule_names[r.hit.robot]
+                                : "capsule " + std::to_string(r.hit.robot);
+  const double radius = regions.step(r.hit.step)[r.hit.part].radius;
+  char text[200];
+  std::snprintf(text, sizeof(text), "%s region (radius %.2f m) at +%.2f s on %s, %.2f s ahead",
+                HumanPartToString(static_cast<HumanPart>(r.hit.part)), radius, t_region,
+                robot.c_str(), r.t_c);
+  return text;
 }
 
 // A NaN or infinity in what the controller measures is a fault (the fail-safe wrapper stops).
@@ -406,7 +425,8 @@ class PredictiveController final : public SafetyController {
     } else if (violation || alpha_current <= 0.0) {
       machine_.Trigger(input.t, StopCause::kCurrentViolation, out.ssm, "", &out);
     } else if (out.alpha_pred <= 0.0 && !out.reroute) {
-      machine_.Trigger(input.t, StopCause::kPredictedNoAlternative, out.ssm, "", &out);
+      machine_.Trigger(input.t, StopCause::kPredictedNoAlternative, out.ssm,
+                       DescribeConflict(scale.slowest, regions, input.robot.capsule_names), &out);
     }
     const bool resume_ok =
         !contact && clearance >= o.resume_margin && out.alpha_pred >= o.resume_alpha - kTimeSlack;

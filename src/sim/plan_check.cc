@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "foresight/predictor/error.h"
+#include "foresight/sim/panda.h"
 #include "numeric.h"
 
 namespace foresight::sim {
@@ -17,6 +18,20 @@ constexpr double kStepSlack = 1e-9;
 // The larger displacement of the two end points between two capsules [m].
 double EndDisplacement(const Capsule& a, const Capsule& b) {
   return std::max((a.p0 - b.p0).norm(), (a.p1 - b.p1).norm());
+}
+
+// The number of leading capsules fixed to the robot's base (link 0).
+size_t NumBaseCapsules() {
+  static const size_t n = [] {
+    const auto& capsules = PandaCapsules();
+    size_t i = 0;
+    while (i < capsules.size() && capsules[i].link == 0) ++i;
+    for (size_t j = i; j < capsules.size(); ++j) {
+      FORESIGHT_THROW_UNLESS(capsules[j].link != 0, "base capsules must come first");
+    }
+    return i;
+  }();
+  return n;
 }
 
 }  // namespace
@@ -77,7 +92,7 @@ void RegionTimeline::WindowBounds(double t_a, double t_b, int* j_a, int* j_b, do
     // step j_a's segment, by convexity).
     const Capsule& base = steps_[*j_a][p];
     Capsule& bound = (*bounds)[p];
-    bound = base;
+    bound = Capsule{base.p0, base.p1, base.radius};  // plain: a tapered base's thin end is no bound
     for (int j = *j_a; j <= *j_b; ++j) {
       const Capsule& c = steps_[j][p];
       const double r = c.radius + (j == last ? *growth : 0.0);
@@ -124,7 +139,8 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
       }
       for (int j = j_a; j <= j_b; ++j) {
         Capsule c = steps_[j][p];
-        if (j == last) c.radius += growth;
+        if (j == last) c.radius += growth;  // (a taper keeps its shrinks: both ends grow)
+        if (CalcCapsuleDistanceLowerBound(robot[i], c) - reach_max >= best) continue;
         const double m = CalcCapsuleDistance(robot[i], c).distance - reach_max;
         if (m < best) {
           best = m;
@@ -178,7 +194,15 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
     const double t_k = t_now + k * dt;
     const double t_end = t_k + t_r + t_s + options.hold_time;
     WindowHit hit;
-    const double margin = regions.CalcWindowMargin(robot, reach, t_k, t_end, &hit);
+    // The capsules fixed to the base come first; no speed factor moves them, so a region on
+    // them is no reason to slow down (the person touching the base is a contact the metrics
+    // count, like one with the table).
+    const size_t fixed = NumBaseCapsules();
+    const double margin = regions.CalcWindowMargin(
+        std::span<const Capsule>(robot).subspan(fixed),
+        {std::span<const CapsuleVelocity>(velocity).subspan(fixed), reach.time, reach.margin}, t_k,
+        t_end, &hit);
+    if (hit.robot >= 0) hit.robot += static_cast<int>(fixed);
     result.margin_min = std::min(result.margin_min, margin);
     if (!(margin >= 0.0)) {  // NaN fails too
       result.pass = false;

@@ -152,8 +152,15 @@ std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupanc
       const double rho_b = kappa * sigma.col(b).maxCoeff() + r_part + options.human_uncertainty;
       const double displacement =
           std::max((to.col(a) - from.col(a)).norm(), (to.col(b) - from.col(b)).norm());
-      regions[k - 1][i] =
-          Capsule{mu.col(a), mu.col(b), std::max(rho_a, rho_b) + 0.5 * displacement};
+      // The hull of the two joints' balls (separation.h): a point between them is within the
+      // interpolation of their radii.
+      const double radius = std::max(rho_a, rho_b) + 0.5 * displacement;
+      Capsule& region = regions[k - 1][i];
+      region = Capsule{mu.col(a), mu.col(b), radius};
+      if (a != b) {
+        region.shrink0 = radius - (rho_a + 0.5 * displacement);
+        region.shrink1 = radius - (rho_b + 0.5 * displacement);
+      }
     }
   }
   return regions;
@@ -164,20 +171,22 @@ double CalcPredictedSeparation(std::span<const Capsule> robot,
   double d_min = kInfinity;
   for (const auto& step : regions) {
     for (const Capsule& r : robot) {
-      for (const Capsule& h : step) d_min = std::min(d_min, CalcCapsuleDistance(r, h).distance);
+      for (const Capsule& h : step) {
+        if (CalcCapsuleDistanceLowerBound(r, h) < d_min) {
+          d_min = std::min(d_min, CalcCapsuleDistance(r, h).distance);
+        }
+      }
     }
   }
   return d_min;
 }
 
 std::vector<Capsule> RemoveContainedCapsules(std::span<const Capsule> capsules) {
+  // a is inside b when both of a's end balls are (b is convex); touching from inside counts.
+  constexpr double kTouch = 1e-12;  // [m]
   auto inside = [](const Capsule& a, const Capsule& b) {
-    for (const Eigen::Vector3d* end : {&a.p0, &a.p1}) {
-      if (CalcSegmentClosestPoints(*end, *end, b.p0, b.p1).distance + a.radius > b.radius) {
-        return false;
-      }
-    }
-    return true;
+    return CalcPointCapsuleDistance(a.p0, b) + a.radius0() <= kTouch &&
+           CalcPointCapsuleDistance(a.p1, b) + a.radius1() <= kTouch;
   };
   std::vector<Capsule> out;
   for (size_t i = 0; i < capsules.size(); ++i) {

@@ -115,7 +115,93 @@ SegmentClosestPoints CalcSegmentClosestPoints(const Eigen::Vector3d& a0, const E
   return result;
 }
 
+double CalcPointCapsuleDistance(const Eigen::Vector3d& p, const Capsule& c, double* t_out) {
+  const Eigen::Vector3d axis = c.p1 - c.p0;
+  const double length = axis.norm();
+  const double r0 = c.radius0(), r1 = c.radius1();
+  double t = 0.0, d = 0.0;
+  if (length * length <= kDegenerateLengthSquared || length <= std::abs(r0 - r1)) {
+    // One end ball contains the other: the hull is that ball.
+    t = r0 >= r1 ? 0.0 : 1.0;
+    d = (p - (t == 0.0 ? c.p0 : c.p1)).norm() - std::max(r0, r1);
+  } else {
+    // In the plane of the axis and p: y along the axis from p0, x >= 0 away from it. The
+    // surface is the ball of p0, the line tangent to both balls (outward normal n = (sin phi,
+    // cos phi) with sin phi = (r0 - r1) / L), then the ball of p1. u = (cos phi, -sin phi)
+    // runs along the tangent line, from 0 at p0's tangent point to L cos phi at p1's.
+    const Eigen::Vector3d rel = p - c.p0;
+    const double y = rel.dot(axis) / length;
+    const double x = std::sqrt(std::max(0.0, rel.squaredNorm() - y * y));
+    const double sin_phi = (r0 - r1) / length;
+    const double cos_phi = std::sqrt(1.0 - sin_phi * sin_phi);
+    const double u = y * cos_phi - x * sin_phi;
+    const double u_end = length * cos_phi;
+    if (u <= 0.0) {
+      t = 0.0;
+      d = rel.norm() - r0;
+    } else if (u >= u_end) {
+      t = 1.0;
+      d = (p - c.p1).norm() - r1;
+    } else {
+      t = u / u_end;  // the touching ball's centre moves linearly along the tangent
+      d = y * sin_phi + x * cos_phi - r0;
+    }
+  }
+  if (t_out != nullptr) *t_out = t;
+  return d;
+}
+
+double CalcCapsuleDistanceLowerBound(const Capsule& a, const Capsule& b) {
+  return CalcSegmentClosestPoints(a.p0, a.p1, b.p0, b.p1).distance - a.radius - b.radius;
+}
+
 CapsuleDistance CalcCapsuleDistance(const Capsule& a, const Capsule& b) {
+  if (b.tapered() || a.tapered()) {
+    // The distance from a's axis to the tapered capsule is a convex function of the axis
+    // parameter (the signed distance of a convex set is convex): golden-section search.
+    const bool swap = !b.tapered();
+    const Capsule& plain = swap ? b : a;  // (both tapered: a as its bounding capsule)
+    const Capsule& cone = swap ? a : b;
+    const Eigen::Vector3d d = plain.p1 - plain.p0;
+    auto f = [&](double s) { return CalcPointCapsuleDistance(plain.p0 + s * d, cone); };
+    double lo = 0.0, hi = 1.0;
+    if (d.squaredNorm() > kDegenerateLengthSquared) {
+      constexpr double kInvPhi = 0.6180339887498949;
+      double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
+      double f1 = f(x1), f2 = f(x2);
+      // 0.618^30 < 1e-6 of the segment; the distance's error is second order in that.
+      for (int i = 0; i < 30; ++i) {
+        if (f1 <= f2) {
+          hi = x2;
+          x2 = x1;
+          f2 = f1;
+          x1 = hi - kInvPhi * (hi - lo);
+          f1 = f(x1);
+        } else {
+          lo = x1;
+          x1 = x2;
+          f1 = f2;
+          x2 = lo + kInvPhi * (hi - lo);
+          f2 = f(x2);
+        }
+      }
+    }
+    double s = 0.5 * (lo + hi);
+    // The minimum may sit at an end, which the interior search only approaches.
+    for (double end : {0.0, 1.0}) {
+      if (f(end) <= f(s)) s = end;
+    }
+    double t = 0.0;
+    const Eigen::Vector3d p_plain = plain.p0 + s * d;
+    CapsuleDistance result;
+    result.distance = CalcPointCapsuleDistance(p_plain, cone, &t) - plain.radius;
+    const Eigen::Vector3d p_cone = cone.p0 + t * (cone.p1 - cone.p0);
+    result.s = swap ? t : s;
+    result.t = swap ? s : t;
+    result.p_a = swap ? p_cone : p_plain;
+    result.p_b = swap ? p_plain : p_cone;
+    return result;
+  }
   const SegmentClosestPoints c = CalcSegmentClosestPoints(a.p0, a.p1, b.p0, b.p1);
   CapsuleDistance result;
   result.distance = c.distance - a.radius - b.radius;

@@ -11,6 +11,7 @@
 #include <random>
 
 #include "foresight/predictor/skeleton.h"
+#include "foresight/sim/panda.h"
 #include "foresight/sim/prediction.h"
 #include "foresight/sim/robot_plan.h"
 
@@ -206,6 +207,46 @@ TEST(CheckRetimedPlanTest, ARegionOnTheArmFailsAtOnceAndAFarOnePasses) {
   EXPECT_EQ(fail.candidates_checked, 5);
 }
 
+// No speed factor moves the capsule fixed to the base: a region touching the base alone is no
+// conflict, while the same region grown to reach the first moving link is one.
+TEST(CheckRetimedPlanTest, ARegionOnTheFixedBaseAloneIsNoConflict) {
+  const RobotCapsuleModel model(kX_WR);
+  const Trajectory trajectory = MakeTask(model);
+  const PlanPreview plan(trajectory, model);
+  std::vector<Capsule> robot;
+  plan.CalcCapsules(0.0, &robot);
+  ASSERT_EQ(PandaCapsules()[0].link, 0);
+  ASSERT_NE(PandaCapsules()[1].link, 0);
+  // A point under the base (a person's knee under the table), nearer the base than any link.
+  const Vector3d side = robot[0].p0 + Vector3d(0.0, 0.0, -0.30);
+  const double to_base = CalcCapsuleDistance(robot[0], Capsule{side, side, 0.0}).distance;
+  double to_moving = std::numeric_limits<double>::infinity();
+  for (size_t i = 1; i < robot.size(); ++i) {
+    to_moving =
+        std::min(to_moving, CalcCapsuleDistance(robot[i], Capsule{side, side, 0.0}).distance);
+  }
+  ASSERT_LT(to_base + 0.05, to_moving) << "the point must be nearer the base than any link";
+  const Capsule far{Vector3d(4, 4, 1), Vector3d(4, 4, 1.5), 0.2};
+  auto human_with = [&](double radius) {
+    HumanOccupancy human;
+    human.current.assign(kNumHumanParts, far);
+    human.predicted.assign(50, std::vector<Capsule>(kNumHumanParts, far));
+    for (auto& step : human.predicted) step[12] = Capsule{side, side, radius};
+    return human;
+  };
+  PlanCheckOptions options;
+  options.check_horizon = PredictiveOptions{}.check_horizon;
+  // Overlapping the base by 0.02 m, still clear of every moving link's reach.
+  const RegionTimeline on_base(human_with(to_base + 0.02), options);
+  const PlanCheckResult base = CheckRetimedPlan(plan, 1.0, 0.0, on_base, options);
+  EXPECT_TRUE(base.pass) << "hit robot capsule " << base.hit.robot << " at t_c " << base.t_c;
+  const RegionTimeline on_link(human_with(to_moving + 0.02), options);
+  const PlanCheckResult link = CheckRetimedPlan(plan, 1.0, 0.0, on_link, options);
+  ASSERT_FALSE(link.pass);
+  EXPECT_GT(link.hit.robot, 0);
+  EXPECT_EQ(link.hit.part, 12);
+}
+
 // A region 1 s ahead on the path fails the full-speed plan at about the time the robot gets
 // there, while a slow plan (which does not get there within the horizon) passes.
 TEST(CheckRetimedPlanTest, ConflictTimeIsWhenThePlanReachesTheRegion) {
@@ -249,24 +290,25 @@ TEST(PredictedRegionsTest, ContainTheGaussians95PercentBall) {
   const auto regions = CalcPredictedRegions(occupancy, options);
   const auto table = HumanPartTable();
   for (size_t i = 0; i < table.size(); ++i) {
-    const int j = table[i].joint_from;
-    const Vector3d mu = occupancy.mean_p_HJ[1].col(j);
-    const Vector3d sigma = occupancy.sigma_p_HJ[1].col(j);
-    const Capsule& region = regions[0][i];
-    // Remove the body radius and Z_d: what is left must cover the Gaussian's 95 % ball.
-    const double r_gauss =
-        region.radius - HumanPartRadius(table[i].part, options.body) - options.human_uncertainty;
-    int inside = 0;
-    constexpr int kSamples = 20000;
-    for (int n = 0; n < kSamples; ++n) {
-      const Vector3d x =
-          mu + Vector3d(sigma.x() * normal(rng), sigma.y() * normal(rng), sigma.z() * normal(rng));
-      const auto c = CalcSegmentClosestPoints(region.p0, region.p1, x, x);
-      if (c.distance <= r_gauss) ++inside;
+    // Remove the body radius and Z_d (from both ends of a tapered region): what is left must
+    // cover the 95 % ball of each end joint's Gaussian.
+    Capsule gauss = regions[0][i];
+    gauss.radius -= HumanPartRadius(table[i].part, options.body) + options.human_uncertainty;
+    for (const bool from : {true, false}) {
+      const int j = from ? table[i].joint_from : table[i].joint_to;
+      const Vector3d mu = occupancy.mean_p_HJ[1].col(j);
+      const Vector3d sigma = occupancy.sigma_p_HJ[1].col(j);
+      int inside = 0;
+      constexpr int kSamples = 20000;
+      for (int n = 0; n < kSamples; ++n) {
+        const Vector3d x = mu + Vector3d(sigma.x() * normal(rng), sigma.y() * normal(rng),
+                                         sigma.z() * normal(rng));
+        if (CalcPointCapsuleDistance(x, gauss) <= 0.0) ++inside;
+      }
+      EXPECT_GE(inside, 0.95 * kSamples) << HumanPartToString(table[i].part) << " " << from;
+      // The 95 % ellipsoid's farthest point (along the largest sigma) is inside too.
+      EXPECT_GE(from ? gauss.radius0() : gauss.radius1(), 2.7955 * sigma.maxCoeff() - 1e-12);
     }
-    EXPECT_GE(inside, 0.95 * kSamples) << HumanPartToString(table[i].part);
-    // The 95 % ellipsoid's farthest point (along the largest sigma) is inside too.
-    EXPECT_GE(r_gauss, 2.7955 * sigma.maxCoeff() - 1e-12);
   }
   // Calibration c_k scales the Gaussian part at its step only.
   options.calibration.assign(2, 1.0);

@@ -60,12 +60,16 @@ TEST(PredictionTest, RegionsFollowTheRadiusFormulaDisplacementAndPartOrder) {
     EXPECT_EQ(torso.p0, Eigen::Vector3d(kHips, 0, 0));
     EXPECT_EQ(torso.p1, Eigen::Vector3d(kNeck, 0, 0.06 * k));
     EXPECT_NEAR(torso.radius, 0.10 + body.torso_radius + 0.03 + 0.03, 1e-15);
+    // Tapered: each end ball has its own joint's radius (separation.h).
+    EXPECT_NEAR(torso.radius0(), 0.10 + body.torso_radius + 0.03 + 0.03, 1e-15);
+    EXPECT_NEAR(torso.radius1(), 0.06 + body.torso_radius + 0.03 + 0.03, 1e-15);
   }
   // Head (part 0): a sphere on Head, 2 * 0.04 + 0.12 + 0.03, no motion.
   const Capsule& head = regions[1][static_cast<int>(HumanPart::kHead)];
   EXPECT_EQ(head.p0, head.p1);
   EXPECT_EQ(head.p0, Eigen::Vector3d(kHead, 0, 0));
   EXPECT_NEAR(head.radius, 0.08 + body.head_radius + 0.03, 1e-15);
+  EXPECT_FALSE(head.tapered());
   // Left hand (part 4): sphere, moving |(-0.02, 0.02, 0)| per step.
   const Capsule& hand = regions[2][static_cast<int>(HumanPart::kLeftHand)];
   EXPECT_NEAR((hand.p0 - Eigen::Vector3d(kLeftHand - 0.06, 0.06, 0)).norm(), 0.0, 1e-15);

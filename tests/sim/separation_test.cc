@@ -191,6 +191,108 @@ TEST(CapsuleDistanceTest, SpheresAreCentreDistanceMinusRadii) {
   EXPECT_NEAR(CalcCapsuleDistance(a, b).distance, 0.5 - 0.22, kTolerance);
 }
 
+// A tapered capsule is the union of the balls (c(t), r(t)) along its axis; outside it, the
+// distance is min over t of |p - c(t)| - r(t), here by dense sampling.
+double BruteForceTaperedDistance(const Vector3d& p, const Capsule& c) {
+  double best = std::numeric_limits<double>::infinity();
+  constexpr int kSamples = 20000;
+  for (int i = 0; i <= kSamples; ++i) {
+    const double t = static_cast<double>(i) / kSamples;
+    const Vector3d centre = c.p0 + t * (c.p1 - c.p0);
+    best = std::min(best, (p - centre).norm() - ((1 - t) * c.radius0() + t * c.radius1()));
+  }
+  return best;
+}
+
+Capsule RandomTaperedCapsule(std::mt19937* rng) {
+  std::uniform_real_distribution<double> pos(-0.5, 0.5), rad(0.0, 0.4);
+  const double r0 = rad(*rng), r1 = rad(*rng);
+  Capsule c{Vector3d(pos(*rng), pos(*rng), pos(*rng)), Vector3d(pos(*rng), pos(*rng), pos(*rng)),
+            std::max(r0, r1)};
+  c.shrink0 = c.radius - r0;
+  c.shrink1 = c.radius - r1;
+  return c;
+}
+
+TEST(TaperedCapsuleTest, KnownPointDistances) {
+  // Balls of radius 0.3 at the origin and 0.1 at (1, 0, 0): sin phi = 0.2.
+  Capsule c{Vector3d::Zero(), Vector3d(1, 0, 0), 0.3};
+  c.shrink1 = 0.2;
+  ASSERT_TRUE(c.tapered());
+  EXPECT_DOUBLE_EQ(c.radius1(), 0.1);
+  const double cos_phi = std::sqrt(1 - 0.04);
+  double t = -1;
+  // Beside the middle: the distance to the tangent line, y sin phi + x cos phi - r0.
+  EXPECT_NEAR(CalcPointCapsuleDistance(Vector3d(0.5, 1, 0), c, &t), 0.5 * 0.2 + cos_phi - 0.3,
+              1e-14);
+  EXPECT_GT(t, 0.0);
+  EXPECT_LT(t, 1.0);
+  // Behind the large end and beyond the small one: the end balls.
+  EXPECT_NEAR(CalcPointCapsuleDistance(Vector3d(-1, 0, 0), c, &t), 0.7, 1e-14);
+  EXPECT_EQ(t, 0.0);
+  EXPECT_NEAR(CalcPointCapsuleDistance(Vector3d(2, 0, 0), c, &t), 0.9, 1e-14);
+  EXPECT_EQ(t, 1.0);
+  // On the axis inside: negative.
+  EXPECT_LT(CalcPointCapsuleDistance(Vector3d(0.5, 0, 0), c), 0.0);
+  // One ball containing the other is that ball.
+  Capsule nested{Vector3d::Zero(), Vector3d(0.1, 0, 0), 0.5};
+  nested.shrink1 = 0.45;
+  EXPECT_NEAR(CalcPointCapsuleDistance(Vector3d(0, 2, 0), nested), 1.5, 1e-14);
+}
+
+TEST(TaperedCapsuleTest, PointDistanceIsTheUnionOfBallsOutsideAndNegativeInside) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> pos(-0.8, 0.8);
+  int outside = 0, inside = 0;
+  for (int n = 0; n < 400; ++n) {
+    const Capsule c = RandomTaperedCapsule(&rng);
+    const Vector3d p(pos(rng), pos(rng), pos(rng));
+    double t = -1;
+    const double d = CalcPointCapsuleDistance(p, c, &t);
+    const double brute = BruteForceTaperedDistance(p, c);
+    if (brute > 1e-6) {
+      ++outside;
+      EXPECT_NEAR(d, brute, 1e-6) << n;
+      // The ball at t attains it.
+      const Vector3d centre = c.p0 + t * (c.p1 - c.p0);
+      EXPECT_NEAR((p - centre).norm() - ((1 - t) * c.radius0() + t * c.radius1()), d, 1e-9);
+    } else if (brute < -1e-6) {
+      ++inside;
+      EXPECT_LT(d, 0.0) << n;
+    }
+  }
+  EXPECT_GT(outside, 100);
+  EXPECT_GT(inside, 10);
+}
+
+TEST(TaperedCapsuleTest, CapsuleDistanceMatchesBruteForceAndBoundsIt) {
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> pos(-1.0, 1.0), rad(0.0, 0.15);
+  for (int n = 0; n < 200; ++n) {
+    const Capsule cone = RandomTaperedCapsule(&rng);
+    const Capsule plain{Vector3d(pos(rng), pos(rng), pos(rng)),
+                        Vector3d(pos(rng), pos(rng), pos(rng)), rad(rng)};
+    // Brute force over the plain axis with the (tested) exact point distance.
+    double brute = std::numeric_limits<double>::infinity();
+    for (int i = 0; i <= 4000; ++i) {
+      const double s = i / 4000.0;
+      brute = std::min(brute, CalcPointCapsuleDistance(plain.p0 + s * (plain.p1 - plain.p0), cone));
+    }
+    brute -= plain.radius;
+    const CapsuleDistance d = CalcCapsuleDistance(plain, cone);
+    EXPECT_LE(d.distance, brute + 1e-12) << n;
+    EXPECT_GE(d.distance, brute - 1e-6) << n;
+    EXPECT_NEAR(CalcCapsuleDistance(cone, plain).distance, d.distance, 1e-12);
+    EXPECT_LE(CalcCapsuleDistanceLowerBound(plain, cone), d.distance + 1e-12);
+    // The tapered capsule lies inside its plain bounding capsule and contains the plain one of
+    // its smaller radius.
+    const Capsule bound{cone.p0, cone.p1, cone.radius};
+    const Capsule inner{cone.p0, cone.p1, std::min(cone.radius0(), cone.radius1())};
+    EXPECT_GE(d.distance, CalcCapsuleDistance(plain, bound).distance - 1e-12);
+    EXPECT_LE(d.distance, CalcCapsuleDistance(plain, inner).distance + 1e-12);
+  }
+}
+
 TEST(HumanPartTest, NamesRoundTrip) {
   for (int i = 0; i < kNumHumanParts; ++i) {
     const auto part = static_cast<HumanPart>(i);

@@ -66,7 +66,8 @@ class OffscreenRenderer {
 
 /// Appends capsules (in W) to scn as decorative geoms (safety.md 8.4: mjv_initGeom, then
 /// mjv_makeConnector; objtype mjOBJ_UNKNOWN, objid -1, category mjCAT_DECOR, segid -1). A capsule
-/// whose segment is shorter than 1e-9 m is drawn as a sphere. An rgba alpha below 0.995 draws it
+/// whose segment is shorter than 1e-9 m is drawn as a sphere, a tapered one as 4 capsules of
+/// stepped radii. An rgba alpha below 0.995 draws it
 /// translucent. A capsule that contains the camera (scn->camera after mjv_updateScene) is
 /// skipped: from inside it would only tint the whole picture. Stops when scn->ngeom reaches
 /// scn->maxgeom.

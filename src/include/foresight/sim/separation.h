@@ -20,10 +20,24 @@
 namespace foresight::sim {
 
 /// The set of points within `radius` of the segment p0-p1. p0 == p1 is a sphere.
+///
+/// A tapered capsule (shrink0 or shrink1 > 0) is the convex hull of the balls (p0, radius -
+/// shrink0) and (p1, radius - shrink1): the union of the balls whose centre and radius run
+/// linearly between the ends. The predicted regions of a body part are tapered (safety.md 3.2
+/// names the larger end radius for the whole part; the hull of the two end balls contains every
+/// point of the part as well, since the sigma of a point between two joints is at most the
+/// interpolation of theirs). `radius` stays the largest radius, so code that reads only it sees
+/// a plain capsule that contains the tapered one.
 struct Capsule {
   Eigen::Vector3d p0 = Eigen::Vector3d::Zero();  ///< segment start, in W [m]
   Eigen::Vector3d p1 = Eigen::Vector3d::Zero();  ///< segment end, in W [m]
-  double radius = 0.0;                           ///< [m], >= 0
+  double radius = 0.0;                           ///< [m], >= 0; the largest radius
+  double shrink0 = 0.0;                          ///< radius - (radius at p0), in [0, radius] [m]
+  double shrink1 = 0.0;                          ///< radius - (radius at p1), in [0, radius] [m]
+
+  bool tapered() const { return shrink0 > 0.0 || shrink1 > 0.0; }
+  double radius0() const { return radius - shrink0; }  ///< [m]
+  double radius1() const { return radius - shrink1; }  ///< [m]
 };
 
 /// Closest points of two segments a = a0-a1 and b = b0-b1.
@@ -51,8 +65,20 @@ struct CapsuleDistance {
   Eigen::Vector3d p_b = Eigen::Vector3d::Zero();  ///< closest point on b's axis segment, in W [m]
 };
 
-/// Signed distance of two capsules, safety.md 1.3.
+/// Signed distance of two capsules, safety.md 1.3. Exact when at most one is tapered (p_b is
+/// then the centre on b's axis of the ball that attains it); of two tapered capsules, a is
+/// taken as its plain bounding capsule (a lower bound).
 CapsuleDistance CalcCapsuleDistance(const Capsule& a, const Capsule& b);
+
+/// A lower bound of CalcCapsuleDistance(a, b).distance, exact for plain capsules: the distance
+/// of the plain capsules of the largest radii (closed form; the tapered search costs 30 point
+/// distances, so callers taking a minimum test this first).
+double CalcCapsuleDistanceLowerBound(const Capsule& a, const Capsule& b);
+
+/// Signed distance from a point to a capsule, tapered or not, and the parameter t in [0, 1] of
+/// the axis point whose ball attains it (exact outside; inside, minus the depth below the
+/// nearest surface piece).
+double CalcPointCapsuleDistance(const Eigen::Vector3d& p, const Capsule& c, double* t = nullptr);
 
 /// The 14 human body parts of safety.md 1.2, in the order CalcHumanCapsules returns them.
 enum class HumanPart {
