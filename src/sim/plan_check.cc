@@ -70,32 +70,50 @@ RegionTimeline::RegionTimeline(const HumanOccupancy& human, const PlanCheckOptio
   }
 }
 
-void RegionTimeline::StepRange(double t_a, double t_b, int* j_a, int* j_b,
-                               double* overshoot) const {
+RegionTimeline::Span RegionTimeline::StepRange(double t_a, double t_b) const {
   const int last = last_step();
-  *j_a = std::clamp(static_cast<int>(std::floor((t_a - t_observed_) / dt_ + kStepSlack)), 0, last);
-  const int end = static_cast<int>(std::ceil((t_b - t_observed_) / dt_ - kStepSlack));
-  *j_b = std::clamp(end, *j_a, last);
-  *overshoot = std::max(0.0, t_b - (t_observed_ + last * dt_));
+  const double x_a = (t_a - t_observed_) / dt_, x_b = (t_b - t_observed_) / dt_;
+  Span w;
+  w.j_a = std::clamp(static_cast<int>(std::floor(x_a + kStepSlack)), 0, last);
+  w.j_b = std::clamp(static_cast<int>(std::ceil(x_b - kStepSlack)), w.j_a, last);
+  w.overshoot = std::max(0.0, t_b - (t_observed_ + last * dt_));
+  // An end between two steps takes the interpolated region there (inside the window's
+  // bracketing steps, so WindowBounds still bounds it).
+  if (w.j_a < last && x_a - w.j_a > kStepSlack) w.f_a = std::min(1.0, x_a - w.j_a);
+  if (w.j_b > w.j_a && x_b < last && w.j_b - x_b > kStepSlack) w.f_b = 1.0 - (w.j_b - x_b);
+  return w;
 }
 
-void RegionTimeline::WindowBounds(double t_a, double t_b, int* j_a, int* j_b, double* growth,
-                                  std::vector<Capsule>* bounds) const {
-  double overshoot = 0.0;
-  StepRange(t_a, t_b, j_a, j_b, &overshoot);
-  *growth = human_speed_ * overshoot;  // only step F grows
+Capsule RegionTimeline::WindowRegion(const Span& w, int j, int p) const {
+  auto lerp = [](const Capsule& a, const Capsule& b, double f) {
+    const double r0 = (1 - f) * a.radius0() + f * b.radius0();
+    const double r1 = (1 - f) * a.radius1() + f * b.radius1();
+    Capsule c{(1 - f) * a.p0 + f * b.p0, (1 - f) * a.p1 + f * b.p1, std::max(r0, r1)};
+    c.shrink0 = c.radius - r0;
+    c.shrink1 = c.radius - r1;
+    return c;
+  };
+  if (j == w.j_a && w.f_a > 0.0) return lerp(steps_[j][p], steps_[j + 1][p], w.f_a);
+  if (j == w.j_b && w.f_b > 0.0) return lerp(steps_[j - 1][p], steps_[j][p], w.f_b);
+  Capsule c = steps_[j][p];
+  if (j == last_step()) c.radius += human_speed_ * w.overshoot;  // (a taper's ends both grow)
+  return c;
+}
+
+void RegionTimeline::WindowBounds(const Span& w, std::vector<Capsule>* bounds) const {
+  const double growth = human_speed_ * w.overshoot;  // only step F grows
   const int last = last_step();
   bounds->resize(kNumHumanParts);
   for (int p = 0; p < kNumHumanParts; ++p) {
     // The capsule on step j_a's segment whose radius covers every step's region of the window
     // (a point of step j's segment is within the end displacement of the matching point of
-    // step j_a's segment, by convexity).
-    const Capsule& base = steps_[*j_a][p];
+    // step j_a's segment, by convexity; the interpolated ends lie between their steps).
+    const Capsule& base = steps_[w.j_a][p];
     Capsule& bound = (*bounds)[p];
     bound = Capsule{base.p0, base.p1, base.radius};  // plain: a tapered base's thin end is no bound
-    for (int j = *j_a; j <= *j_b; ++j) {
+    for (int j = w.j_a; j <= w.j_b; ++j) {
       const Capsule& c = steps_[j][p];
-      const double r = c.radius + (j == last ? *growth : 0.0);
+      const double r = c.radius + (j == last ? growth : 0.0);
       bound.radius = std::max(bound.radius, r + EndDisplacement(c, base));
     }
   }
@@ -116,11 +134,9 @@ double RegionTimeline::CalcWindowMargin(std::span<const Capsule> robot, const St
 double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReach& reach,
                                   double t_a, double t_b, double enough, WindowHit* hit) const {
   FORESIGHT_THROW_UNLESS(reach.velocity.size() == robot.size());
-  int j_a = 0, j_b = 0;
-  double growth = 0.0;
+  const Span w = StepRange(t_a, t_b);
   thread_local std::vector<Capsule> bounds;
-  WindowBounds(t_a, t_b, &j_a, &j_b, &growth, &bounds);
-  const int last = last_step();
+  WindowBounds(w, &bounds);
   double best = kInfinity;
   WindowHit best_hit;
   for (size_t i = 0; i < robot.size(); ++i) {
@@ -134,12 +150,11 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
       if (m_bound >= best) continue;  // cannot lower the minimum
       if (m_bound >= enough) {        // a lower bound is all the caller needs
         best = m_bound;
-        best_hit = WindowHit{j_a, p, static_cast<int>(i)};
+        best_hit = WindowHit{w.j_a, p, static_cast<int>(i)};
         continue;
       }
-      for (int j = j_a; j <= j_b; ++j) {
-        Capsule c = steps_[j][p];
-        if (j == last) c.radius += growth;  // (a taper keeps its shrinks: both ends grow)
+      for (int j = w.j_a; j <= w.j_b; ++j) {
+        const Capsule c = WindowRegion(w, j, p);
         if (CalcCapsuleDistanceLowerBound(robot[i], c) - reach_max >= best) continue;
         const double m = CalcCapsuleDistance(robot[i], c).distance - reach_max;
         if (m < best) {
@@ -154,15 +169,10 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
 }
 
 std::vector<Capsule> RegionTimeline::WindowRegions(double t_a, double t_b) const {
-  int j_a = 0, j_b = 0;
-  double overshoot = 0.0;
-  StepRange(t_a, t_b, &j_a, &j_b, &overshoot);
+  const Span w = StepRange(t_a, t_b);
   std::vector<Capsule> out;
-  for (int j = j_a; j <= j_b; ++j) {
-    for (Capsule c : steps_[j]) {
-      if (j == last_step()) c.radius += human_speed_ * overshoot;
-      out.push_back(c);
-    }
+  for (int j = w.j_a; j <= w.j_b; ++j) {
+    for (int p = 0; p < kNumHumanParts; ++p) out.push_back(WindowRegion(w, j, p));
   }
   return out;
 }

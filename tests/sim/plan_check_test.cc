@@ -99,6 +99,37 @@ TEST(RegionTimelineTest, ObservedPoseGetsSensingAndMotionMargins) {
   EXPECT_EQ(regions.last_step(), 3);
 }
 
+// A window's ends between two steps take the regions interpolated there, not the whole steps
+// around them: a sphere moving 0.1 m per 40 ms step along x.
+TEST(RegionTimelineTest, WindowEndsBetweenStepsAreInterpolated) {
+  HumanOccupancy human;
+  human.t_observed = 0.0;
+  human.step_dt = 0.04;
+  const Capsule far{Vector3d(5, 5, 5), Vector3d(5, 5, 5), 0.1};
+  human.current.assign(kNumHumanParts, far);
+  human.current[0] = Capsule{Vector3d::Zero(), Vector3d::Zero(), 0.05};
+  for (int j = 1; j <= 10; ++j) {
+    human.predicted.push_back(std::vector<Capsule>(kNumHumanParts, far));
+    human.predicted.back()[0] = Capsule{Vector3d(0.1 * j, 0, 0), Vector3d(0.1 * j, 0, 0), 0.05};
+  }
+  PlanCheckOptions options;
+  options.human_uncertainty = 0.0;
+  const RegionTimeline regions(human, options);
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Capsule> ahead = {{Vector3d(1, 0, 0), Vector3d(1, 0, 0), 0.0}};
+  const std::vector<Capsule> behind = {{Vector3d(-1, 0, 0), Vector3d(-1, 0, 0), 0.0}};
+  // Window [0.05, 0.09] s: steps 1.25 to 2.25, the sphere's centre from 0.125 to 0.225 m.
+  EXPECT_NEAR(regions.CalcWindowDistance(ahead, 0.05, 0.09, inf), 1 - 0.225 - 0.05, 1e-12);
+  EXPECT_NEAR(regions.CalcWindowDistance(behind, 0.05, 0.09, inf), 1.125 - 0.05, 1e-12);
+  // On the steps exactly: the steps themselves.
+  EXPECT_NEAR(regions.CalcWindowDistance(ahead, 0.04, 0.12, inf), 1 - 0.3 - 0.05, 1e-12);
+  // Within one interval: both ends interpolated.
+  EXPECT_NEAR(regions.CalcWindowDistance(ahead, 0.05, 0.07, inf), 1 - 0.175 - 0.05, 1e-12);
+  EXPECT_NEAR(regions.CalcWindowDistance(behind, 0.05, 0.07, inf), 1.125 - 0.05, 1e-12);
+  // What the window draws is what it checks.
+  EXPECT_NEAR(BruteForce(regions, ahead, 0.05, 0.09), 1 - 0.225 - 0.05, 1e-12);
+}
+
 TEST(RegionTimelineTest, PastTheLastStepRegionsGrowAtTheHumanSpeed) {
   HumanOccupancy human;
   human.t_observed = 1.0;

@@ -25,7 +25,12 @@
 // the stop is already inside the predicted regions. The first failing k gives the predicted
 // conflict time t_c = k dt. Steps of the timeline: j = 0 is the observed pose at t_observed
 // (body radii + Z_d + half the motion to step 1), j >= 1 the predicted regions at
-// t_observed + j dt. A window reaching past the last step F uses step F's regions grown by
+// t_observed + j dt. A window is the regions of the steps inside it and, at an end that falls
+// between two steps, the linear interpolation of their regions (centres and radii) at that time:
+// each step's region already carries half the motion to the next, so the union covers the time
+// between steps, and the window does not jump by a whole step's growth as the forecast ages
+// within its 40 ms (it used to take the whole next step, which made alpha_pred flicker between
+// forecast updates). A window reaching past the last step F uses step F's regions grown by
 // v_h (t - t_F) (the reachable-set fallback of 3.3).
 //
 //   const RegionTimeline regions(input.human, PlanCheckOptions::From(ssm, predictive));
@@ -83,8 +88,8 @@ class RegionTimeline {
   /// The regions of step j (0..F), kNumHumanParts capsules.
   const std::vector<Capsule>& step(int j) const { return steps_[j]; }
 
-  /// min signed distance [m] from the robot capsules to the union of the regions of the steps
-  /// whose time lies in [t_a, t_b] (and the step at or before t_a), as defined above; each
+  /// min signed distance [m] from the robot capsules to the union of the window's regions
+  /// over [t_a, t_b] (its steps and interpolated ends), as defined above; each
   /// part is first tested against one bounding capsule of its window and examined step by
   /// step only if that bound is closer than `enough`: the result is exact below `enough` and
   /// only known to be >= `enough` above it.
@@ -105,13 +110,21 @@ class RegionTimeline {
   std::vector<Capsule> WindowRegions(double t_a, double t_b) const;
 
  private:
-  void StepRange(double t_a, double t_b, int* j_a, int* j_b, double* overshoot) const;
+  // The steps j_a..j_b bracketing [t_a, t_b]; f_a > 0 (f_b > 0) when t_a (t_b) falls between
+  // steps, at that fraction of the interval from step j_a (j_b - 1); the time past step F.
+  struct Span {
+    int j_a = 0, j_b = 0;
+    double f_a = 0.0, f_b = 0.0;
+    double overshoot = 0.0;
+  };
+  Span StepRange(double t_a, double t_b) const;
+  // Part p's region at window step j: interpolated at an end between steps, grown past F.
+  Capsule WindowRegion(const Span& w, int j, int p) const;
   // min over capsules of distance - required, exact below `enough`, a lower bound above.
   double CalcMargin(std::span<const Capsule> robot, const StopReach& reach, double t_a, double t_b,
                     double enough, WindowHit* hit) const;
   // The window's steps and, per part, one capsule containing all its regions in the window.
-  void WindowBounds(double t_a, double t_b, int* j_a, int* j_b, double* growth,
-                    std::vector<Capsule>* bounds) const;
+  void WindowBounds(const Span& w, std::vector<Capsule>* bounds) const;
 
   double t_observed_ = 0.0;
   double dt_ = 0.04;
