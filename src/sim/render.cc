@@ -4,7 +4,6 @@
 #include <GL/osmesa.h>
 
 #include <Eigen/Core>
-#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -129,26 +128,8 @@ int AddCapsuleGeoms(mjvScene* scn, std::span<const Capsule> capsules,
   const Eigen::Vector3d eye(0.5 * (scn->camera[0].pos[0] + scn->camera[1].pos[0]),
                             0.5 * (scn->camera[0].pos[1] + scn->camera[1].pos[1]),
                             0.5 * (scn->camera[0].pos[2] + scn->camera[1].pos[2]));
-  // MuJoCo has no tapered capsule: draw one as pieces, each a capsule of its larger end's
-  // radius (a little more than the region, never less).
-  constexpr int kTaperPieces = 4;
-  thread_local std::vector<Capsule> pieces;
-  pieces.clear();
-  for (const Capsule& c : capsules) {
-    if (!c.tapered()) {
-      pieces.push_back(c);
-      continue;
-    }
-    for (int i = 0; i < kTaperPieces; ++i) {
-      const double t0 = static_cast<double>(i) / kTaperPieces;
-      const double t1 = static_cast<double>(i + 1) / kTaperPieces;
-      const double r = std::max((1 - t0) * c.radius0() + t0 * c.radius1(),
-                                (1 - t1) * c.radius0() + t1 * c.radius1());
-      pieces.push_back(Capsule{c.p0 + t0 * (c.p1 - c.p0), c.p0 + t1 * (c.p1 - c.p0), r});
-    }
-  }
   int added = 0;
-  for (const Capsule& c : pieces) {
+  for (const Capsule& c : capsules) {
     if (scn->ngeom >= scn->maxgeom) break;
     // Seen from inside, a translucent capsule only tints the whole picture and hides the scene.
     if (CalcSegmentClosestPoints(c.p0, c.p1, eye, eye).distance <= c.radius) continue;

@@ -66,8 +66,9 @@ class OffscreenRenderer {
 
 /// Appends capsules (in W) to scn as decorative geoms (safety.md 8.4: mjv_initGeom, then
 /// mjv_makeConnector; objtype mjOBJ_UNKNOWN, objid -1, category mjCAT_DECOR, segid -1). A capsule
-/// whose segment is shorter than 1e-9 m is drawn as a sphere, a tapered one as 4 capsules of
-/// stepped radii. An rgba alpha below 0.995 draws it
+/// whose segment is shorter than 1e-9 m is drawn as a sphere; a tapered one (separation.h) as
+/// its plain capsule of the larger radius, which contains it (drawn in pieces, their overlaps
+/// stacked the translucency and used up the scene's geoms). An rgba alpha below 0.995 draws it
 /// translucent. A capsule that contains the camera (scn->camera after mjv_updateScene) is
 /// skipped: from inside it would only tint the whole picture. Stops when scn->ngeom reaches
 /// scn->maxgeom.
