@@ -600,6 +600,9 @@ TEST(PredictiveControllerTest, SlowsOrStopsInTimeForARegionOnThePathNotBesideIt)
     EXPECT_LT(r.path_time, 1.2);  // it never got where the hand is
     ASSERT_FALSE(r.stops.empty());
     EXPECT_EQ(r.stops[0].cause, StopCause::kPredictedNoAlternative);
+    // The stop names the region that caused it (Z_d 0.02 on the scripted 0.1 m hand).
+    EXPECT_THAT(r.stops[0].detail, ::testing::StartsWith("right_hand region (radius 0.12 m) at +"));
+    EXPECT_THAT(r.stops[0].detail, ::testing::EndsWith(" s ahead"));
   }
 
   const Vector3d beside = on_path + Vector3d(0.75, 0.0, 0.0);
