@@ -17,6 +17,19 @@ option(FORESIGHT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 # build, the larger part of CI's two builds. Off for quicker rebuilds of a single edited file.
 option(FORESIGHT_UNITY_BUILD "Build the libraries and the program as unity builds" ON)
 
+# ccache, when installed, for every compile: CI's trees are rebuilt from scratch in every clone.
+# The scripts export CCACHE_BASEDIR (the source folder) and CCACHE_NOHASHDIR, so that a clone at
+# another path hits the same cache entries (paths under the base are hashed relative, and the
+# -g1 builds' working folder is not hashed). A launcher given on the command line wins.
+option(FORESIGHT_CCACHE "Compile through ccache when it is installed" ON)
+if(FORESIGHT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(FORESIGHT_CCACHE_PROGRAM ccache)
+  if(FORESIGHT_CCACHE_PROGRAM)
+    set(CMAKE_C_COMPILER_LAUNCHER ${FORESIGHT_CCACHE_PROGRAM})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${FORESIGHT_CCACHE_PROGRAM})
+  endif()
+endif()
+
 add_compile_options(-Wall -Wextra)
 # Position-independent code, so that the static libraries link into shared objects (the Python
 # module in python/, a consumer's plugin). Without semantic interposition, which nothing here

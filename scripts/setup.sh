@@ -10,12 +10,15 @@ cd "$(dirname "$0")/.."
 # GoogleTest and Google Benchmark are here, not in test.sh's list, because the build folder is
 # configured once with its tests and benchmarks; both are small header/static packages.
 scripts/install_packages.sh setup \
-  g++ cmake make pkg-config git \
+  g++ cmake make pkg-config git ccache \
   libeigen3-dev zlib1g-dev libcli11-dev nlohmann-json3-dev \
   libmujoco-dev libqhull-dev libosmesa6-dev libyaml-cpp-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   ffmpeg python3 python3-matplotlib
 
+# ccache (when installed; FORESIGHT_CCACHE): paths hashed relative to the checkout, so that
+# another clone of the same sources hits the cache.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$(pwd)}" CCACHE_NOHASHDIR="${CCACHE_NOHASHDIR:-true}"
 jobs=$(nproc 2>/dev/null || echo 2)
 start=$(date +%s)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null

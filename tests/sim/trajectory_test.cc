@@ -17,8 +17,6 @@ namespace {
 using Eigen::VectorXd;
 using ::foresight::testing::CompareMatrices;
 
-constexpr double kTolerance = 1e-9;  // rad, rad/s
-
 VectorXd Q(std::initializer_list<double> values) {
   VectorXd q(static_cast<int>(values.size()));
   int i = 0;

@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <vector>
 
+#include "common/asan.h"
+
 #if __has_include(<malloc.h>)
 #include <malloc.h>
 #endif
@@ -16,7 +18,7 @@ namespace foresight {
 namespace {
 
 TEST(AllocatorTest, FreedSampleBuffersStayInTheProcess) {
-#if defined(__SANITIZE_ADDRESS__) || !defined(M_TRIM_THRESHOLD)
+#if defined(FORESIGHT_TEST_ASAN) || !defined(M_TRIM_THRESHOLD)
   GTEST_SKIP() << "glibc's allocator is not the one in use";
 #else
   ConfigureAllocatorForBatchWork();

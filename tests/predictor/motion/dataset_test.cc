@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <set>
 
+#include "common/asan.h"
 #include "common/test_util.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
@@ -47,7 +48,7 @@ const MotionSet& SmallSet() {
 
 // Tests that need all of P1's training subjects are left out of sanitizer builds (they take
 // minutes there); the same code runs under the sanitizers on SmallSet().
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(FORESIGHT_TEST_ASAN)
 constexpr bool kSanitized = true;
 #else
 constexpr bool kSanitized = false;
