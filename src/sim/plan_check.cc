@@ -76,7 +76,7 @@ RegionTimeline::Span RegionTimeline::StepRange(double t_a, double t_b) const {
   Span w;
   w.j_a = std::clamp(static_cast<int>(std::floor(x_a + kStepSlack)), 0, last);
   w.j_b = std::clamp(static_cast<int>(std::ceil(x_b - kStepSlack)), w.j_a, last);
-  w.overshoot = std::max(0.0, t_b - (t_observed_ + last * dt_));
+  w.growth = human_speed_ * std::max(0.0, t_b - (t_observed_ + last * dt_));
   // An end between two steps takes the interpolated region there (inside the window's
   // bracketing steps, so WindowBounds still bounds it).
   if (w.j_a < last && x_a - w.j_a > kStepSlack) w.f_a = std::min(1.0, x_a - w.j_a);
@@ -86,22 +86,18 @@ RegionTimeline::Span RegionTimeline::StepRange(double t_a, double t_b) const {
 
 Capsule RegionTimeline::WindowRegion(const Span& w, int j, int p) const {
   auto lerp = [](const Capsule& a, const Capsule& b, double f) {
-    const double r0 = (1 - f) * a.radius0() + f * b.radius0();
-    const double r1 = (1 - f) * a.radius1() + f * b.radius1();
-    Capsule c{(1 - f) * a.p0 + f * b.p0, (1 - f) * a.p1 + f * b.p1, std::max(r0, r1)};
-    c.shrink0 = c.radius - r0;
-    c.shrink1 = c.radius - r1;
-    return c;
+    return Capsule::Tapered((1 - f) * a.p0 + f * b.p0, (1 - f) * a.p1 + f * b.p1,
+                            (1 - f) * a.radius0() + f * b.radius0(),
+                            (1 - f) * a.radius1() + f * b.radius1());
   };
   if (j == w.j_a && w.f_a > 0.0) return lerp(steps_[j][p], steps_[j + 1][p], w.f_a);
   if (j == w.j_b && w.f_b > 0.0) return lerp(steps_[j - 1][p], steps_[j][p], w.f_b);
   Capsule c = steps_[j][p];
-  if (j == last_step()) c.radius += human_speed_ * w.overshoot;  // (a taper's ends both grow)
+  if (j == last_step()) c.radius += w.growth;  // (a taper's ends both grow)
   return c;
 }
 
 void RegionTimeline::WindowBounds(const Span& w, std::vector<Capsule>* bounds) const {
-  const double growth = human_speed_ * w.overshoot;  // only step F grows
   const int last = last_step();
   bounds->resize(kNumHumanParts);
   for (int p = 0; p < kNumHumanParts; ++p) {
@@ -113,7 +109,7 @@ void RegionTimeline::WindowBounds(const Span& w, std::vector<Capsule>* bounds) c
     bound = Capsule{base.p0, base.p1, base.radius};  // plain: a tapered base's thin end is no bound
     for (int j = w.j_a; j <= w.j_b; ++j) {
       const Capsule& c = steps_[j][p];
-      const double r = c.radius + (j == last ? growth : 0.0);
+      const double r = c.radius + (j == last ? w.growth : 0.0);  // only step F grows
       bound.radius = std::max(bound.radius, r + EndDisplacement(c, base));
     }
   }
@@ -185,6 +181,10 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
   const double t_r = options.reaction_time;
   thread_local std::vector<Capsule> robot;
   thread_local std::vector<CapsuleVelocity> velocity;
+  // The capsules fixed to the base come first; no speed factor moves them, so a region on them
+  // is no reason to slow down (the person touching the base is a contact the metrics count,
+  // like one with the table).
+  const size_t fixed = NumBaseCapsules();
   PlanCheckResult result;
   for (int k = 0; k < n; ++k) {
     const double s = retimed.path_time[k];
@@ -204,10 +204,6 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
     const double t_k = t_now + k * dt;
     const double t_end = t_k + t_r + t_s + options.hold_time;
     WindowHit hit;
-    // The capsules fixed to the base come first; no speed factor moves them, so a region on
-    // them is no reason to slow down (the person touching the base is a contact the metrics
-    // count, like one with the table).
-    const size_t fixed = NumBaseCapsules();
     const double margin = regions.CalcWindowMargin(
         std::span<const Capsule>(robot).subspan(fixed),
         {std::span<const CapsuleVelocity>(velocity).subspan(fixed), reach.time, reach.margin}, t_k,

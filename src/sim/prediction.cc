@@ -154,13 +154,8 @@ std::vector<std::vector<Capsule>> CalcPredictedRegions(const Occupancy& occupanc
           std::max((to.col(a) - from.col(a)).norm(), (to.col(b) - from.col(b)).norm());
       // The hull of the two joints' balls (separation.h): a point between them is within the
       // interpolation of their radii.
-      const double radius = std::max(rho_a, rho_b) + 0.5 * displacement;
-      Capsule& region = regions[k - 1][i];
-      region = Capsule{mu.col(a), mu.col(b), radius};
-      if (a != b) {
-        region.shrink0 = radius - (rho_a + 0.5 * displacement);
-        region.shrink1 = radius - (rho_b + 0.5 * displacement);
-      }
+      regions[k - 1][i] = Capsule::Tapered(mu.col(a), mu.col(b), rho_a + 0.5 * displacement,
+                                           rho_b + 0.5 * displacement);
     }
   }
   return regions;

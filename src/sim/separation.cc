@@ -188,8 +188,9 @@ CapsuleDistance CalcCapsuleDistance(const Capsule& a, const Capsule& b) {
     }
     double s = 0.5 * (lo + hi);
     // The minimum may sit at an end, which the interior search only approaches.
+    double f_s = f(s);
     for (double end : {0.0, 1.0}) {
-      if (f(end) <= f(s)) s = end;
+      if (const double f_end = f(end); f_end <= f_s) s = end, f_s = f_end;
     }
     double t = 0.0;
     const Eigen::Vector3d p_plain = plain.p0 + s * d;

@@ -111,11 +111,12 @@ class RegionTimeline {
 
  private:
   // The steps j_a..j_b bracketing [t_a, t_b]; f_a > 0 (f_b > 0) when t_a (t_b) falls between
-  // steps, at that fraction of the interval from step j_a (j_b - 1); the time past step F.
+  // steps, at that fraction of the interval from step j_a (j_b - 1); step F's growth v_h (t_b -
+  // t_F) when the window reaches past it.
   struct Span {
     int j_a = 0, j_b = 0;
     double f_a = 0.0, f_b = 0.0;
-    double overshoot = 0.0;
+    double growth = 0.0;
   };
   Span StepRange(double t_a, double t_b) const;
   // Part p's region at window step j: interpolated at an end between steps, grown past F.

@@ -38,6 +38,13 @@ struct Capsule {
   bool tapered() const { return shrink0 > 0.0 || shrink1 > 0.0; }
   double radius0() const { return radius - shrink0; }  ///< [m]
   double radius1() const { return radius - shrink1; }  ///< [m]
+
+  /// The hull of the balls (p0, r0) and (p1, r1) (plain when r0 == r1).
+  static Capsule Tapered(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r0,
+                         double r1) {
+    const double r = r0 > r1 ? r0 : r1;
+    return Capsule{p0, p1, r, r - r0, r - r1};
+  }
 };
 
 /// Closest points of two segments a = a0-a1 and b = b0-b1.
