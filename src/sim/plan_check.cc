@@ -2,6 +2,7 @@
 #include "foresight/sim/plan_check.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "foresight/predictor/error.h"
@@ -14,6 +15,9 @@ namespace {
 
 // Rounding slack when mapping times to steps [-].
 constexpr double kStepSlack = 1e-9;
+
+// Rounding slack of "no nearer" (leave_regions) [m].
+constexpr double kLeaveTolerance = 1e-9;
 
 // The larger displacement of the two end points between two capsules [m].
 double EndDisplacement(const Capsule& a, const Capsule& b) {
@@ -34,6 +38,47 @@ size_t NumBaseCapsules() {
   return n;
 }
 
+// The stop from path time s at path speed alpha [s], with the braking rate of its start and of
+// where it ends (the rate changes along the path; the smaller one bounds the stop).
+double CalcStopTimeBound(const Trajectory& trajectory, double s, double alpha, double t_r) {
+  const double t_s = trajectory.CalcStopTime(s, alpha);
+  const double s_end = s + alpha * (t_r + 0.5 * t_s);
+  return std::max(t_s, trajectory.CalcStopTime(s_end, alpha));
+}
+
+// The robot's capsules along a path-accurate stop from path time s at path speed alpha: the
+// reaction time at alpha, then the linear braking over T_s (half of alpha T_s), sampled with
+// its ends. Computed on first use (most checks never need it).
+class StopSweep {
+ public:
+  static constexpr int kSamples = 4;
+
+  StopSweep(const PlanPreview& plan, double s, double alpha, double t_r, double t_s)
+      : plan_(plan), s_(s), length_(alpha * (t_r + 0.5 * t_s)) {}
+
+  // min over the sweep of capsule i's distance to part p's regions over [t_a, t_b] [m], exact
+  // below `enough` (RegionTimeline::CalcPartDistance).
+  double CalcDistance(size_t i, int p, const RegionTimeline& regions, double t_a, double t_b,
+                      double enough = kInfinity) {
+    if (capsules_[0].empty()) {
+      for (int m = 0; m < kSamples; ++m) {
+        plan_.CalcCapsules(s_ + length_ * m / (kSamples - 1), &capsules_[m]);
+      }
+    }
+    double best = kInfinity;
+    for (const auto& capsules : capsules_) {
+      best = std::min(best, regions.CalcPartDistance(capsules[i], p, t_a, t_b, enough));
+      if (best < enough) break;  // the caller needs no more
+    }
+    return best;
+  }
+
+ private:
+  const PlanPreview& plan_;
+  double s_, length_;
+  std::array<std::vector<Capsule>, kSamples> capsules_;
+};
+
 }  // namespace
 
 PlanCheckOptions PlanCheckOptions::From(const SsmOptions& ssm,
@@ -45,6 +90,7 @@ PlanCheckOptions PlanCheckOptions::From(const SsmOptions& ssm,
   o.human_speed = MaxHumanSpeed(ssm);
   o.check_horizon = predictive.check_horizon;
   o.hold_time = predictive.stop_hold;
+  o.leave_regions = predictive.leave_regions;
   return o;
 }
 
@@ -164,6 +210,23 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
   return best;
 }
 
+double RegionTimeline::CalcPartDistance(const Capsule& robot, int part, double t_a, double t_b,
+                                        double enough) const {
+  const Span w = StepRange(t_a, t_b);
+  double best = kInfinity;
+  for (int j = w.j_a; j <= w.j_b; ++j) {
+    const Capsule c = WindowRegion(w, j, part);
+    const double bound = CalcCapsuleDistanceLowerBound(robot, c);
+    if (bound >= best) continue;
+    best = bound >= enough ? bound : std::min(best, CalcCapsuleDistance(robot, c).distance);
+  }
+  return best;
+}
+
+void RegionTimeline::CalcWindowBounds(double t_a, double t_b, std::vector<Capsule>* bounds) const {
+  WindowBounds(StepRange(t_a, t_b), bounds);
+}
+
 std::vector<Capsule> RegionTimeline::WindowRegions(double t_a, double t_b) const {
   const Span w = StepRange(t_a, t_b);
   std::vector<Capsule> out;
@@ -172,6 +235,33 @@ std::vector<Capsule> RegionTimeline::WindowRegions(double t_a, double t_b) const
   }
   return out;
 }
+
+namespace {
+
+// PlanCheckOptions::leave_regions at sample k, whose capsules are `robot` with stop reach
+// `reach` over the window [t_k, t_end] and stop time t_s; `stop_now` is the stop from sample 0.
+bool LeavesRegions(const PlanPreview& plan, const RetimedPlan& retimed, int k, double t_s,
+                   const RegionTimeline::StopReach& reach, double t_k, double t_end,
+                   const RegionTimeline& regions, const PlanCheckOptions& options, size_t fixed,
+                   const std::vector<Capsule>& robot, StopSweep* stop_now) {
+  StopSweep stop_k(plan, retimed.path_time[k], retimed.alpha[k], options.reaction_time, t_s);
+  thread_local std::vector<Capsule> bounds;
+  regions.CalcWindowBounds(t_k, t_end, &bounds);
+  for (size_t i = fixed; i < robot.size(); ++i) {
+    const CapsuleVelocity& v = reach.velocity[i];
+    const double required = std::max(v.v0.norm(), v.v1.norm()) * reach.time + reach.margin;
+    for (int p = 0; p < kNumHumanParts; ++p) {
+      if (CalcCapsuleDistanceLowerBound(robot[i], bounds[p]) >= required) continue;
+      if (regions.CalcPartDistance(robot[i], p, t_k, t_end, required) >= required) continue;
+      // The pair fails 3.4: it passes only if stopping at k keeps the capsule no nearer.
+      const double d_now = stop_now->CalcDistance(i, p, regions, t_k, t_end) - kLeaveTolerance;
+      if (!(stop_k.CalcDistance(i, p, regions, t_k, t_end, d_now) >= d_now)) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, double t_now,
                                  const RegionTimeline& regions, const PlanCheckOptions& options) {
@@ -185,6 +275,9 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
   // is no reason to slow down (the person touching the base is a contact the metrics count,
   // like one with the table).
   const size_t fixed = NumBaseCapsules();
+  StopSweep stop_now(
+      plan, retimed.path_time[0], retimed.alpha[0], t_r,
+      CalcStopTimeBound(plan.trajectory(), retimed.path_time[0], retimed.alpha[0], t_r));
   PlanCheckResult result;
   for (int k = 0; k < n; ++k) {
     const double s = retimed.path_time[k];
@@ -194,12 +287,7 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
       v.v0 *= alpha;
       v.v1 *= alpha;
     }
-    // The stop, with the braking rate of its start and of where it ends (the rate changes
-    // along the path; the smaller one bounds the stop).
-    const Trajectory& trajectory = plan.trajectory();
-    double t_s = trajectory.CalcStopTime(s, alpha);
-    const double s_end = s + alpha * (t_r + 0.5 * t_s);
-    t_s = std::max(t_s, trajectory.CalcStopTime(s_end, alpha));
+    const double t_s = CalcStopTimeBound(plan.trajectory(), s, alpha, t_r);
     const RegionTimeline::StopReach reach{velocity, t_r + 0.5 * t_s, options.robot_uncertainty};
     const double t_k = t_now + k * dt;
     const double t_end = t_k + t_r + t_s + options.hold_time;
@@ -210,6 +298,12 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
         t_end, &hit);
     if (hit.robot >= 0) hit.robot += static_cast<int>(fixed);
     result.margin_min = std::min(result.margin_min, margin);
+    if (!(margin >= 0.0) && options.leave_regions && std::isfinite(margin) &&
+        LeavesRegions(plan, retimed, k, t_s, reach, t_k, t_end, regions, options, fixed, robot,
+                      &stop_now)) {
+      ++result.samples_leaving;
+      continue;
+    }
     if (!(margin >= 0.0)) {  // NaN fails too
       result.pass = false;
       result.k_fail = k;

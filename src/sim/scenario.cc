@@ -209,8 +209,9 @@ const std::vector<std::string> kPredictiveDoubleKeys = {
     "reroute_lift",  "reroute_shift"};
 
 std::vector<std::string> ControllerKeys() {
-  std::vector<std::string> keys = {"mode",      "human_speed_rule", "scaling_law",
-                                   "iso_floor", "reroute",          "reroute_max_candidates"};
+  std::vector<std::string> keys = {
+      "mode",          "human_speed_rule", "scaling_law",           "iso_floor",
+      "leave_regions", "reroute",          "reroute_max_candidates"};
   keys.insert(keys.end(), kSsmDoubleKeys.begin(), kSsmDoubleKeys.end());
   keys.insert(keys.end(), kPredictiveDoubleKeys.begin(), kPredictiveDoubleKeys.end());
   return keys;
@@ -417,6 +418,9 @@ void ReadController(const Reader& r, const YAML::Node& node, ControllerOptions* 
   }
   if (Reader::Has(node, "iso_floor")) {
     predictive.iso_floor = r.Bool(node["iso_floor"], path + ".iso_floor");
+  }
+  if (Reader::Has(node, "leave_regions")) {
+    predictive.leave_regions = r.Bool(node["leave_regions"], path + ".leave_regions");
   }
   if (Reader::Has(node, "reroute")) predictive.reroute = r.Bool(node["reroute"], path + ".reroute");
   if (Reader::Has(node, "reroute_max_candidates")) {
@@ -955,6 +959,7 @@ std::string WriteScenarioYaml(const Scenario& s) {
   }
   PredictiveOptions predictive = s.controller.predictive;
   out << YAML::Key << "iso_floor" << YAML::Value << predictive.iso_floor;
+  out << YAML::Key << "leave_regions" << YAML::Value << predictive.leave_regions;
   out << YAML::Key << "reroute" << YAML::Value << predictive.reroute;
   out << YAML::Key << "reroute_max_candidates" << YAML::Value << predictive.reroute_max_candidates;
   for (const std::string& key : kPredictiveDoubleKeys) {

@@ -83,6 +83,36 @@ TEST(RegionTimelineTest, WindowDistanceIsTheUnionsExactlyBelowTheThreshold) {
   EXPECT_GT(bounded, 0);  // the bound did save work in some cases
 }
 
+TEST(RegionTimelineTest, PartDistanceIsThatPartsUnionExactlyBelowTheThreshold) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> pos(-1.5, 1.5), time(0.3, 2.5), len(0.0, 0.6);
+  const PlanCheckOptions options;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int trial = 0; trial < 200; ++trial) {
+    const HumanOccupancy human = RandomOccupancy(&rng, 50);
+    const RegionTimeline regions(human, options);
+    const Capsule robot{Vector3d(pos(rng), pos(rng), pos(rng)),
+                        Vector3d(pos(rng), pos(rng), pos(rng)), 0.06};
+    const int part = trial % kNumHumanParts;
+    const double t_a = time(rng);
+    const double t_b = t_a + len(rng);
+    const std::vector<Capsule> all = regions.WindowRegions(t_a, t_b);  // [step][part]
+    double brute = inf;
+    for (size_t r = part; r < all.size(); r += kNumHumanParts) {
+      brute = std::min(brute, CalcCapsuleDistance(robot, all[r]).distance);
+    }
+    EXPECT_NEAR(regions.CalcPartDistance(robot, part, t_a, t_b), brute, 1e-12);
+    const double enough = brute + (trial % 2 == 0 ? -0.05 : 0.05);
+    const double d = regions.CalcPartDistance(robot, part, t_a, t_b, enough);
+    EXPECT_LE(d, brute + 1e-12);
+    if (brute < enough) {
+      EXPECT_NEAR(d, brute, 1e-12);
+    } else {
+      EXPECT_GE(d, enough - 1e-12);
+    }
+  }
+}
+
 TEST(RegionTimelineTest, ObservedPoseGetsSensingAndMotionMargins) {
   std::mt19937 rng(4);
   const HumanOccupancy human = RandomOccupancy(&rng, 3);
@@ -276,6 +306,53 @@ TEST(CheckRetimedPlanTest, ARegionOnTheFixedBaseAloneIsNoConflict) {
   ASSERT_FALSE(link.pass);
   EXPECT_GT(link.hit.robot, 0);
   EXPECT_EQ(link.hit.part, 12);
+}
+
+// leave_regions: a region that has reached the TCP fails every plan, unless the plan takes the
+// robot out of it (the task moves the TCP along -y) and the option is on; a region on the TCP's
+// way fails with the option too, since each stop ahead would end deeper in it.
+TEST(CheckRetimedPlanTest, ARobotInARegionMayLeaveItButNotGoDeeper) {
+  const RobotCapsuleModel model(kX_WR);
+  const Trajectory trajectory = MakeTask(model);
+  const PlanPreview plan(trajectory, model);
+  const double s = 0.5;  // mid-motion, the TCP moving along -y
+  // The trajectory at path time s and full path speed.
+  Trajectory moving = trajectory;
+  while (moving.path_time() < s) moving.Advance(1.0, 0.01);
+  ASSERT_GT(moving.path_speed(), 0.9);
+  const Vector3d tcp = model.CalcTcpPosition(moving.position());
+  const Vector3d later = model.CalcTcpPosition(moving.CalcPosition(moving.path_time() + 0.1));
+  ASSERT_LT(later.y(), tcp.y() - 0.02);
+  const PlanPreview from_s(moving, model);
+  const Capsule far{Vector3d(4, 4, 1), Vector3d(4, 4, 1.5), 0.2};
+  auto human_at = [&](const Vector3d& centre) {
+    HumanOccupancy human;
+    human.t_observed = moving.elapsed_time();
+    human.current.assign(kNumHumanParts, far);
+    human.predicted.assign(50, std::vector<Capsule>(kNumHumanParts, far));
+    human.current[7] = Capsule{centre, centre, 0.12};
+    for (auto& step : human.predicted) step[7] = Capsule{centre, centre, 0.12};
+    return human;
+  };
+  const double t_now = moving.elapsed_time();
+  PlanCheckOptions strict, leave;
+  strict.check_horizon = leave.check_horizon = PredictiveOptions{}.check_horizon;
+  leave.leave_regions = true;
+  // Behind the TCP: the plan moves out of it.
+  const RegionTimeline behind(human_at(tcp + Vector3d(0.0, 0.08, 0.0)), strict);
+  const PlanCheckResult held = CheckRetimedPlan(from_s, 1.0, t_now, behind, strict);
+  EXPECT_FALSE(held.pass);
+  EXPECT_EQ(held.hit.part, 7);
+  const PlanCheckResult left = CheckRetimedPlan(from_s, 1.0, t_now, behind, leave);
+  EXPECT_TRUE(left.pass) << "fails at k " << left.k_fail << " on capsule " << left.hit.robot;
+  EXPECT_GT(left.samples_leaving, 0);
+  EXPECT_LT(left.margin_min, 0.0);  // still inside: the margin says so
+  // Ahead of the TCP: every candidate goes deeper.
+  const RegionTimeline ahead(human_at(tcp + Vector3d(0.0, -0.08, 0.0)), leave);
+  const PlanCheckResult deeper = CheckRetimedPlan(from_s, 1.0, t_now, ahead, leave);
+  EXPECT_FALSE(deeper.pass);
+  EXPECT_EQ(deeper.hit.part, 7);
+  EXPECT_EQ(CalcPredictionSpeedScale(from_s, t_now, ahead, leave).alpha_pred, 0.0);
 }
 
 // A region 1 s ahead on the path fails the full-speed plan at about the time the robot gets

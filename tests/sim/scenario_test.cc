@@ -40,7 +40,8 @@ std::filesystem::path CaseDir() {
 
 // The controller section's keys as the errors list them.
 const std::string kControllerKeys =
-    "mode, human_speed_rule, scaling_law, iso_floor, reroute, reroute_max_candidates, "
+    "mode, human_speed_rule, scaling_law, iso_floor, leave_regions, reroute, "
+    "reroute_max_candidates, "
     "human_speed, reaction_time, braking_deceleration, max_stop_time, intrusion_distance, "
     "human_uncertainty, robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
     "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
