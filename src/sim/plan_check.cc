@@ -56,10 +56,9 @@ class StopSweep {
   StopSweep(const PlanPreview& plan, double s, double alpha, double t_r, double t_s)
       : plan_(plan), s_(s), length_(alpha * (t_r + 0.5 * t_s)) {}
 
-  // min over the sweep of capsule i's distance to part p's regions over [t_a, t_b] [m], exact
-  // below `enough` (RegionTimeline::CalcPartDistance).
-  double CalcDistance(size_t i, int p, const RegionTimeline& regions, double t_a, double t_b,
-                      double enough = kInfinity) {
+  // min over the sweep of capsule i's distance to a region [m], exact below `enough` and only
+  // known to be >= `enough` above it.
+  double CalcDistance(size_t i, const Capsule& region, double enough = kInfinity) {
     if (capsules_[0].empty()) {
       for (int m = 0; m < kSamples; ++m) {
         plan_.CalcCapsules(s_ + length_ * m / (kSamples - 1), &capsules_[m]);
@@ -67,7 +66,9 @@ class StopSweep {
     }
     double best = kInfinity;
     for (const auto& capsules : capsules_) {
-      best = std::min(best, regions.CalcPartDistance(capsules[i], p, t_a, t_b, enough));
+      const double bound = CalcCapsuleDistanceLowerBound(capsules[i], region);
+      if (bound >= best) continue;
+      best = bound >= enough ? bound : CalcCapsuleDistance(capsules[i], region).distance;
       if (best < enough) break;  // the caller needs no more
     }
     return best;
@@ -210,19 +211,6 @@ double RegionTimeline::CalcMargin(std::span<const Capsule> robot, const StopReac
   return best;
 }
 
-double RegionTimeline::CalcPartDistance(const Capsule& robot, int part, double t_a, double t_b,
-                                        double enough) const {
-  const Span w = StepRange(t_a, t_b);
-  double best = kInfinity;
-  for (int j = w.j_a; j <= w.j_b; ++j) {
-    const Capsule c = WindowRegion(w, j, part);
-    const double bound = CalcCapsuleDistanceLowerBound(robot, c);
-    if (bound >= best) continue;
-    best = bound >= enough ? bound : std::min(best, CalcCapsuleDistance(robot, c).distance);
-  }
-  return best;
-}
-
 void RegionTimeline::CalcWindowBounds(double t_a, double t_b, std::vector<Capsule>* bounds) const {
   WindowBounds(StepRange(t_a, t_b), bounds);
 }
@@ -247,15 +235,25 @@ bool LeavesRegions(const PlanPreview& plan, const RetimedPlan& retimed, int k, d
   StopSweep stop_k(plan, retimed.path_time[k], retimed.alpha[k], options.reaction_time, t_s);
   thread_local std::vector<Capsule> bounds;
   regions.CalcWindowBounds(t_k, t_end, &bounds);
+  const std::vector<Capsule> window = regions.WindowRegions(t_k, t_end);  // [step][part]
   for (size_t i = fixed; i < robot.size(); ++i) {
     const CapsuleVelocity& v = reach.velocity[i];
     const double required = std::max(v.v0.norm(), v.v1.norm()) * reach.time + reach.margin;
     for (int p = 0; p < kNumHumanParts; ++p) {
       if (CalcCapsuleDistanceLowerBound(robot[i], bounds[p]) >= required) continue;
-      if (regions.CalcPartDistance(robot[i], p, t_k, t_end, required) >= required) continue;
-      // The pair fails 3.4: it passes only if stopping at k keeps the capsule no nearer.
-      const double d_now = stop_now->CalcDistance(i, p, regions, t_k, t_end) - kLeaveTolerance;
-      if (!(stop_k.CalcDistance(i, p, regions, t_k, t_end, d_now) >= d_now)) return false;
+      // Step by step, not against the window's union: inside a person's smear over the window the
+      // union's distance can stay put while the robot closes in on where the person is now.
+      for (size_t r = p; r < window.size(); r += kNumHumanParts) {
+        const Capsule& region = window[r];
+        if (CalcCapsuleDistanceLowerBound(robot[i], region) >= required ||
+            CalcCapsuleDistance(robot[i], region).distance >= required) {
+          continue;
+        }
+        // The pair fails 3.4 at this step: it passes only if stopping at k keeps the capsule
+        // no nearer to the region than stopping now.
+        const double d_now = stop_now->CalcDistance(i, region) - kLeaveTolerance;
+        if (!(stop_k.CalcDistance(i, region, d_now) >= d_now)) return false;
+      }
     }
   }
   return true;

@@ -83,36 +83,6 @@ TEST(RegionTimelineTest, WindowDistanceIsTheUnionsExactlyBelowTheThreshold) {
   EXPECT_GT(bounded, 0);  // the bound did save work in some cases
 }
 
-TEST(RegionTimelineTest, PartDistanceIsThatPartsUnionExactlyBelowTheThreshold) {
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> pos(-1.5, 1.5), time(0.3, 2.5), len(0.0, 0.6);
-  const PlanCheckOptions options;
-  const double inf = std::numeric_limits<double>::infinity();
-  for (int trial = 0; trial < 200; ++trial) {
-    const HumanOccupancy human = RandomOccupancy(&rng, 50);
-    const RegionTimeline regions(human, options);
-    const Capsule robot{Vector3d(pos(rng), pos(rng), pos(rng)),
-                        Vector3d(pos(rng), pos(rng), pos(rng)), 0.06};
-    const int part = trial % kNumHumanParts;
-    const double t_a = time(rng);
-    const double t_b = t_a + len(rng);
-    const std::vector<Capsule> all = regions.WindowRegions(t_a, t_b);  // [step][part]
-    double brute = inf;
-    for (size_t r = part; r < all.size(); r += kNumHumanParts) {
-      brute = std::min(brute, CalcCapsuleDistance(robot, all[r]).distance);
-    }
-    EXPECT_NEAR(regions.CalcPartDistance(robot, part, t_a, t_b), brute, 1e-12);
-    const double enough = brute + (trial % 2 == 0 ? -0.05 : 0.05);
-    const double d = regions.CalcPartDistance(robot, part, t_a, t_b, enough);
-    EXPECT_LE(d, brute + 1e-12);
-    if (brute < enough) {
-      EXPECT_NEAR(d, brute, 1e-12);
-    } else {
-      EXPECT_GE(d, enough - 1e-12);
-    }
-  }
-}
-
 TEST(RegionTimelineTest, ObservedPoseGetsSensingAndMotionMargins) {
   std::mt19937 rng(4);
   const HumanOccupancy human = RandomOccupancy(&rng, 3);

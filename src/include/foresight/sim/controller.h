@@ -88,10 +88,13 @@ struct PredictiveOptions {
   double stop_hold = 0.0;
   /// True: alpha = min(ISO alpha_now, alpha_pred) (ISO compliance plus anticipation, 4.3).
   bool iso_floor = false;
-  /// True: a sample that fails 3.4 still passes if every robot capsule that fails it against a
-  /// person's part would, stopping there, end no nearer to that part's regions than stopping now
-  /// (PlanCheckOptions::leave_regions). Without it a robot inside a region cannot leave it.
-  bool leave_regions = true;
+  /// True: a sample that fails 3.4 still passes if, for each region it fails on, the robot's
+  /// stop from there would end no nearer to that region than its stop from now
+  /// (PlanCheckOptions::leave_regions), so that a robot a region has reached may leave it. Off
+  /// by default: it lowers gp's slowdown (shipped scenarios 4.84 to 3.34) at no gain in cycles,
+  /// and the robot then moves within the isotropic stopping reach of 7.2, which the hindsight
+  /// metric counts (oracle's t_unsafe on the evaluation set 0 to 0.23 s per run; README).
+  bool leave_regions = false;
   /// A forecast whose newest observation is older than this, counted in whole frames of
   /// step_dt, is stale (3.3: 2 frames) [s]. The time since the current frame began does not
   /// count: with a sensing latency of 2 frames the observation is 0.08-0.11 s old at the control

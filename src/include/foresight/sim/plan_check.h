@@ -65,11 +65,11 @@ struct PlanCheckOptions {
   /// candidates of 4.2 only).
   int refine_steps = 3;
   /// Our addition to 3.4 (PredictiveOptions::leave_regions): a failing sample still passes if,
-  /// for every robot capsule and person part that fail it together, the capsule's sweep over the
-  /// stop starting at the sample is no nearer to the part's window regions than its sweep over
-  /// the stop starting now. The stop is path-accurate (category 2), so the sweep is the path's
-  /// stretch alpha (T_r + T_s / 2) long. Such a plan keeps the robot no nearer to where the
-  /// person may be than stopping would: it lets a robot that a region has reached move out of
+  /// for every robot capsule and region of the window (a part at a step) that fail it together,
+  /// the capsule's sweep over the stop starting at the sample is no nearer to that region than
+  /// its sweep over the stop starting now. The stop is path-accurate (category 2), so the sweep is
+  /// the path's stretch alpha (T_r + T_s / 2) long. Such a plan keeps the robot no nearer to where
+  /// the person may be than stopping would: it lets a robot that a region has reached move out of
   /// it, never deeper into it, as ISO's directed speed lets a robot move away from the person.
   bool leave_regions = false;
   /// From the controller's options (human_speed: the rule's largest speed, MaxHumanSpeed).
@@ -114,10 +114,6 @@ class RegionTimeline {
   /// exact where negative, a lower bound >= 0 otherwise.
   double CalcWindowMargin(std::span<const Capsule> robot, const StopReach& reach, double t_a,
                           double t_b, WindowHit* hit = nullptr) const;
-  /// min signed distance [m] from one capsule to part p's regions over [t_a, t_b]: exact below
-  /// `enough`, only known to be >= `enough` above it.
-  double CalcPartDistance(const Capsule& robot, int part, double t_a, double t_b,
-                          double enough = std::numeric_limits<double>::infinity()) const;
   /// Per part, one capsule containing all of its regions over [t_a, t_b] (kNumHumanParts).
   void CalcWindowBounds(double t_a, double t_b, std::vector<Capsule>* bounds) const;
   /// The union regions of the window as drawn: every part's region at every step in it.
