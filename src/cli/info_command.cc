@@ -115,6 +115,9 @@ void RunModelInfo(const std::string& path, bool json) {
                   ActivityBinLabel(cal, static_cast<int>(b)).c_str(), at(s, 0), at(s, F / 2 - 1),
                   at(s, F - 1));
     }
+    if (!cal.scale_mixture.empty()) {
+      std::printf("    sample tails: %s\n", DescribeScaleMixture(cal.scale_mixture).c_str());
+    }
   }
 }
 

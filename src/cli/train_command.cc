@@ -25,6 +25,7 @@
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/file_util.h"
 #include "foresight/predictor/model_file.h"
+#include "foresight/predictor/model_info.h"
 #include "foresight/predictor/root_forecast.h"
 #include "foresight/predictor/train.h"
 #include "foresight/predictor/training_data.h"
@@ -66,6 +67,7 @@ struct TrainCommandOptions {
   bool quiet = false;
   bool no_root = false;
   bool no_calibration = false;
+  bool no_scale_mixture = false;
   int activity_bins = 3;
   std::string calibrate_on;
   std::string calibration_body;
@@ -218,6 +220,7 @@ void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
   options.seed = o.train.seed;
   options.activity_bins = o.activity_bins;
   options.widen_only = widen_only;
+  options.scale_mixture = !o.no_scale_mixture;
   const auto start = std::chrono::steady_clock::now();
   model->calibration = FitModelCalibration(fit, windows, options);
   model->calibration.fitted_on = fitted_on;
@@ -236,6 +239,9 @@ void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
     std::printf("train:   body activity %s: position sd x %.2f / %.2f / %.2f\n",
                 ActivityBinLabel(c, static_cast<int>(b)).c_str(), scale[0], scale[F / 2 - 1],
                 scale[F - 1]);
+  }
+  if (!c.scale_mixture.empty()) {
+    std::printf("train:   sample tails: %s\n", DescribeScaleMixture(c.scale_mixture).c_str());
   }
   std::fflush(stdout);
 }
@@ -449,6 +455,9 @@ void SetupTrainCommand(CLI::App& app) {
                   "root forecaster and the calibration only)");
   cmd->add_flag("--no-calibration", o->no_calibration,
                 "Do not fit the per-step calibration factors on the held-out windows");
+  cmd->add_flag("--no-scale-mixture", o->no_scale_mixture,
+                "Calibrate the samples as one Gaussian per step, without the two-scale mixture "
+                "that fits their 50, 80 and 95 % intervals at once");
   cmd->add_option("--calibrate-on", o->calibrate_on,
                   "Fit the calibration on this training subject's sequences, forecast by a body "
                   "and root trained without it (trained here unless --calibration-body is "

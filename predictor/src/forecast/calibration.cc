@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <span>
 
@@ -40,7 +41,55 @@ double NormalQuantile(double c) {
   return 0.5 * (lo + hi);
 }
 
+// A coordinate with less spread than this is fixed by the skeleton, not forecast [m].
+constexpr double kFixedCoordinateSigma = 1e-9;
+
+// The level-quantile of |Z| for Z the mixture (weight w: N(0, a^2), else N(0, b^2)), by bisection.
+double MixtureAbsQuantile(double w, double a, double b, double level) {
+  auto cdf = [&](double q) {
+    return w * std::erf(q / (a * std::sqrt(2.0))) + (1.0 - w) * std::erf(q / (b * std::sqrt(2.0)));
+  };
+  double lo = 0.0, hi = 10.0 * std::max(a, b);
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (cdf(mid) < level ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace
+
+ScaleMixtureStep FitScaleMixture(std::vector<double> abs_z) {
+  FORESIGHT_THROW_UNLESS(abs_z.size() >= 20, "FitScaleMixture needs at least 20 values, got " +
+                                                 std::to_string(abs_z.size()));
+  const double e50 = Quantile(&abs_z, 0.5), e80 = Quantile(&abs_z, 0.8),
+               e95 = Quantile(&abs_z, 0.95);
+  FORESIGHT_THROW_UNLESS(e50 > 0.0 && std::isfinite(e95), "FitScaleMixture: degenerate values");
+  // For a weight w and ratio r = narrow / wide, the wide scale that puts the 95 % quantile at
+  // e95 follows (quantiles scale with it); the 50 and 80 % quantiles are then matched in log.
+  ScaleMixtureStep best;
+  double best_error = std::numeric_limits<double>::infinity();
+  auto consider = [&](double w, double r) {
+    if (w < 0.0 || w > 1.0 || r <= 0.0 || r > 1.0) return;
+    const double b = e95 / MixtureAbsQuantile(w, r, 1.0, 0.95);
+    const double q50 = b * MixtureAbsQuantile(w, r, 1.0, 0.5);
+    const double q80 = b * MixtureAbsQuantile(w, r, 1.0, 0.8);
+    const double error = std::pow(std::log(q50 / e50), 2) + std::pow(std::log(q80 / e80), 2);
+    if (error < best_error) {
+      best_error = error;
+      best = ScaleMixtureStep{w, r * b, b};
+    }
+  };
+  for (int i = 0; i <= 50; ++i) {
+    for (int j = 1; j <= 100; ++j) consider(0.02 * i, 0.01 * j);
+  }
+  const ScaleMixtureStep coarse = best;
+  const double r0 = coarse.narrow / coarse.wide;
+  for (int i = -10; i <= 10; ++i) {
+    for (int j = -10; j <= 10; ++j) consider(coarse.weight + 0.002 * i, r0 + 0.001 * j);
+  }
+  return best;
+}
 
 double CalcBodyActivity(const Eigen::Ref<const Eigen::MatrixXd>& values) {
   FORESIGHT_THROW_UNLESS(values.rows() == 99 && values.cols() >= 2,
@@ -106,6 +155,10 @@ namespace {
 /// own calibration applied (feature_scale in the forecast, position_scale on the occupancy).
 struct CalibrationRatios {
   std::vector<std::vector<double>> feature, position;
+  /// Per step: |p - mean| / sigma of every coordinate of the evaluation's 16 kept joints in the
+  /// frame of each future frame's own root (P1's positions), from the body occupancy; not the
+  /// hips' fixed coordinates (zero spread and zero error).
+  std::vector<std::vector<double>> coordinate;
   std::vector<double> activity;  ///< per window (CalcBodyActivity of its observed frames)
   int num_joints = 0;            ///< position[k] holds num_joints values per window, in order
 };
@@ -130,6 +183,7 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
   CalibrationRatios out;
   out.feature.resize(F);
   out.position.resize(F);
+  out.coordinate.resize(F);
   out.num_joints = static_cast<int>(joints.size());
   for (std::size_t w = 0; w < windows.size(); ++w) {
     const Eigen::MatrixXd& v = windows.values[w];
@@ -168,6 +222,13 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
         const double e = (p_AJ.col(j) - occ_A.mean_p_HJ[k].col(j)).norm();
         const double sigma = scale * occ_A.sigma_p_HJ[k].col(j).maxCoeff();
         out.position[k - 1].push_back(e / std::max(sigma, 1e-12));
+      }
+      for (int j : KeptJoints()) {
+        for (int c = 0; c < 3; ++c) {
+          const double sigma = occ_H.sigma_p_HJ[k](c, j);
+          if (!(sigma > kFixedCoordinateSigma)) continue;  // the hips sit at fixed points
+          out.coordinate[k - 1].push_back(std::abs(p_HJ(c, j) - occ_H.mean_p_HJ[k](c, j)) / sigma);
+        }
       }
     }
   }
@@ -218,6 +279,15 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
   for (int k = 0; k < F; ++k) {
     const double scale = Quantile(&r.position[k], options.coverage) / options.kappa;
     out.position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
+  }
+  if (options.scale_mixture) {
+    // On the calibrated features' positions; the spheres above are Gaussian (linearised).
+    for (int k = 0; k < F; ++k) {
+      const ScaleMixtureStep s = FitScaleMixture(std::move(r.coordinate[k]));
+      out.scale_mixture.weight.push_back(s.weight);
+      out.scale_mixture.narrow.push_back(s.narrow);
+      out.scale_mixture.wide.push_back(s.wide);
+    }
   }
   out.fitted_on = std::to_string(windows.size()) + " held-out windows";
   return out;

@@ -145,6 +145,7 @@ Forecast MotionPredictor::CalcForecastNormalized(
     f.psi.row(k) *= scale[k];
     f.noise_var.row(k) *= scale[k] * scale[k];
   }
+  f.mixture = model_.calibration.scale_mixture;
   return f;
 }
 
@@ -176,6 +177,15 @@ class StepSampler {
       xi_.resize(options_.num_samples, static_cast<Eigen::Index>(L) * G);
       rng_.Fill(xi_.data(), xi_.size());
     }
+    if (!f_.mixture.empty()) {
+      // Its own stream: the normals stay those of the same seed without the mixture.
+      FORESIGHT_THROW_UNLESS(static_cast<int>(f_.mixture.weight.size()) == F,
+                             "scale mixture of " + std::to_string(f_.mixture.weight.size()) +
+                                 " steps for a forecast of " + std::to_string(F));
+      Xoshiro256 uniform(SplitMix64(options_.seed ^ kMixtureStream));
+      u_.resize(options_.num_samples);
+      for (double& u : u_) u = uniform.NextOpenUnit();
+    }
   }
 
   // The draws of step t (0-based; steps must come in order 0, 1, ...): out (N x G).
@@ -194,6 +204,15 @@ class StepSampler {
         for (int l = 0; l < L; ++l) y += f_.psi(t, c + l) * xi_.col(c + l).array();
       }
     }
+    if (!f_.mixture.empty()) {
+      multiplier_.resize(options_.num_samples);
+      for (int n = 0; n < options_.num_samples; ++n)
+        multiplier_[n] = f_.mixture.Multiplier(t, u_[n]);
+      for (int g = 0; g < G; ++g) {
+        auto y = out->col(g).array();
+        y = f_.mean(t, g) + (y - f_.mean(t, g)) * multiplier_.array();
+      }
+    }
   }
 
  private:
@@ -207,9 +226,12 @@ class StepSampler {
   const Forecast& f_;
   SamplingOptions options_;
   NormalRng rng_;
-  Eigen::MatrixXd sd_;  // (F x G)
-  Eigen::MatrixXd xi_;  // (N x L G) group g's latents in columns [gL, gL + L)
+  Eigen::MatrixXd sd_;          // (F x G)
+  Eigen::MatrixXd xi_;          // (N x L G) group g's latents in columns [gL, gL + L)
+  std::vector<double> u_;       // (N) each sample's mixture draw
+  Eigen::VectorXd multiplier_;  // (N) this step's mixture multipliers
   int next_step_ = 0;
+  static constexpr std::uint64_t kMixtureStream = 0x6d69787475726531ULL;  // "mixture1"
 };
 
 }  // namespace
@@ -407,6 +429,11 @@ void MotionPredictor::ForEachSampledStep(
 Occupancy MotionPredictor::CalcOccupancy(const Forecast& forecast,
                                          const Eigen::Ref<const Eigen::VectorXd>& last_values,
                                          const SamplingOptions& options) const {
+  if (!forecast.mixture.empty()) {
+    Forecast gaussian = forecast;
+    gaussian.mixture = {};
+    return CalcOccupancy(gaussian, last_values, options);
+  }
   const int F = forecast.num_steps, N = options.num_samples;
   Occupancy occ;
   occ.mean_p_HJ.assign(F + 1, Eigen::Matrix3Xd::Zero(3, kNumJoints));

@@ -201,6 +201,11 @@ json CalibrationToJson(const ModelCalibration& c) {
     j["activity_edges"] = c.activity_edges;
     j["activity_position_scale"] = c.activity_position_scale;
   }
+  if (!c.scale_mixture.empty()) {
+    j["scale_mixture"] = {{"weight", c.scale_mixture.weight},
+                          {"narrow", c.scale_mixture.narrow},
+                          {"wide", c.scale_mixture.wide}};
+  }
   return j;
 }
 
@@ -215,6 +220,14 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
     c.activity_edges = Get<std::vector<double>>(j, "activity_edges", path, w);
     c.activity_position_scale =
         Get<std::vector<std::vector<double>>>(j, "activity_position_scale", path, w);
+  }
+  // Optional: files before version 3 have none.
+  if (j.contains("scale_mixture")) {
+    const json& m = j["scale_mixture"];
+    const std::string wm = "calibration.scale_mixture";
+    c.scale_mixture.weight = Get<std::vector<double>>(m, "weight", path, wm);
+    c.scale_mixture.narrow = Get<std::vector<double>>(m, "narrow", path, wm);
+    c.scale_mixture.wide = Get<std::vector<double>>(m, "wide", path, wm);
   }
   return c;
 }
@@ -348,6 +361,24 @@ bool PredictorModel::IsValid(std::string* error) const {
   };
   scale_ok(calibration.feature_scale, "feature_scale");
   scale_ok(calibration.position_scale, "position_scale");
+  const ScaleMixture& mix = calibration.scale_mixture;
+  if (e.empty() && !mix.empty()) {
+    scale_ok(mix.narrow, "scale_mixture.narrow");
+    scale_ok(mix.wide, "scale_mixture.wide");
+    if (e.empty() &&
+        (mix.weight.size() != static_cast<std::size_t>(c.output_size) ||
+         mix.narrow.size() != mix.weight.size() || mix.wide.size() != mix.weight.size())) {
+      e = "PredictorModel: calibration.scale_mixture needs F = " + std::to_string(c.output_size) +
+          " values in weight, narrow and wide, has " + std::to_string(mix.weight.size()) + ", " +
+          std::to_string(mix.narrow.size()) + ", " + std::to_string(mix.wide.size());
+    }
+    for (std::size_t k = 0; e.empty() && k < mix.weight.size(); ++k) {
+      if (!(mix.weight[k] >= 0.0 && mix.weight[k] <= 1.0)) {
+        e = "PredictorModel: calibration.scale_mixture.weight[" + std::to_string(k) +
+            "] = " + std::to_string(mix.weight[k]) + "; must be in [0, 1]";
+      }
+    }
+  }
   const auto& edges = calibration.activity_edges;
   const auto& bins = calibration.activity_position_scale;
   if (e.empty() && !bins.empty() && edges.size() + 1 != bins.size()) {

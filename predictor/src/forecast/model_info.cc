@@ -1,6 +1,8 @@
 // MakeModelInfoJson (model_info.h).
 #include "foresight/predictor/model_info.h"
 
+#include <cstdio>
+
 #include "foresight/predictor/rotation.h"
 
 namespace foresight {
@@ -48,7 +50,25 @@ nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string&
                         {"activity_edges", model.calibration.activity_edges},
                         {"activity_position_scale", model.calibration.activity_position_scale},
                         {"fitted_on", model.calibration.fitted_on}};
+  const ScaleMixture& mix = model.calibration.scale_mixture;
+  out["calibration"]["scale_mixture"] =
+      mix.empty()
+          ? nlohmann::json(nullptr)
+          : nlohmann::json{{"weight", mix.weight}, {"narrow", mix.narrow}, {"wide", mix.wide}};
   return out;
+}
+
+std::string DescribeScaleMixture(const ScaleMixture& mixture) {
+  const std::size_t F = mixture.weight.size();
+  if (F == 0) return "none";
+  std::string out;
+  for (std::size_t k : {std::size_t{0}, F / 2 - 1, F - 1}) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s%.0f %% x %.2f, else x %.2f", out.empty() ? "" : " / ",
+                  100.0 * mixture.weight[k], mixture.narrow[k], mixture.wide[k]);
+    out += buf;
+  }
+  return out + " at steps 1 / " + std::to_string(F / 2) + " / " + std::to_string(F);
 }
 
 }  // namespace foresight

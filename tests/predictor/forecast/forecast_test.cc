@@ -331,6 +331,44 @@ TEST(ForecastTest, SampleMomentsMatchTheForecast) {
   }
 }
 
+// The scale mixture multiplies each sample's deviation by its step's narrow or wide factor, the
+// normals staying those of the seed without it; one uniform per sample decides at every step.
+TEST(ForecastTest, ScaleMixtureMultipliesEachSamplesDeviation) {
+  const MotionPredictor predictor(testing::MakeRandomModel());
+  const Forecast plain = predictor.CalcForecast(PastValues(300));
+  Forecast mixed = plain;
+  const int F = plain.num_steps;
+  for (int k = 0; k < F; ++k) {
+    mixed.mixture.weight.push_back(0.2 + 0.6 * k / (F - 1));  // rising with the step
+    mixed.mixture.narrow.push_back(0.4);
+    mixed.mixture.wide.push_back(1.5 + 0.01 * k);
+  }
+  const int N = 4000, g = 7;
+  const SamplingOptions options{N, SamplingMode::kCoherent, 11};
+  const Eigen::MatrixXd a = MotionPredictor::SampleGroup(plain, g, options);  // N x F
+  const Eigen::MatrixXd b = MotionPredictor::SampleGroup(mixed, g, options);
+  std::vector<int> narrow_count(F, 0);
+  for (int n = 0; n < N; ++n) {
+    bool was_narrow = false;
+    for (int k = 0; k < F; ++k) {
+      const double ratio = (b(n, k) - plain.mean(k, g)) / (a(n, k) - plain.mean(k, g));
+      const bool narrow = std::abs(ratio - 0.4) < 1e-9;
+      EXPECT_TRUE(narrow || std::abs(ratio - mixed.mixture.wide[k]) < 1e-9)
+          << "sample " << n << " step " << k << " ratio " << ratio;
+      // The weights rise with the step, so a sample once narrow stays narrow.
+      EXPECT_TRUE(narrow || !was_narrow) << "sample " << n << " step " << k;
+      was_narrow = narrow;
+      narrow_count[k] += narrow ? 1 : 0;
+    }
+  }
+  for (int k : {0, 25, 49}) {
+    const double w = mixed.mixture.weight[k];
+    EXPECT_NEAR(narrow_count[k] / static_cast<double>(N), w, 4.0 * std::sqrt(w * (1 - w) / N));
+  }
+  // The Gaussian's moments are unchanged.
+  EXPECT_EQ(mixed.CalcMarginalVariance(), plain.CalcMarginalVariance());
+}
+
 TEST(ForecastTest, SampleFeaturesRefillPrunedFeaturesAndFollowTheSeed) {
   const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(300));
@@ -391,6 +429,13 @@ TEST(ForecastTest, OccupancyAgreesWithSampledPositions) {
   }
   // The hips sit at fixed points with the root rotation identity: zero spread.
   EXPECT_NEAR(occ.sigma_p_HJ[50].col(1).maxCoeff(), 0.0, 1e-9);
+  // A scale mixture reshapes the samples, not the Gaussian summary the regions are fitted on.
+  Forecast mixed = f;
+  mixed.mixture = {std::vector<double>(50, 0.6), std::vector<double>(50, 0.4),
+                   std::vector<double>(50, 1.8)};
+  const Occupancy same = predictor.CalcOccupancy(mixed, past.col(11), options);
+  EXPECT_EQ(same.cov_p_HJ[25][19], occ.cov_p_HJ[25][19]);
+  EXPECT_NE(predictor.SamplePositions(mixed, options).p_HJ[3][24], traj.p_HJ[3][24]);
 }
 
 TEST(ForecastTest, SampledJointPositionsMatchSamplePositions) {

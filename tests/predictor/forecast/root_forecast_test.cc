@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -273,9 +274,17 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   model.calibration.feature_scale.assign(50, 0.5);
   model.calibration.position_scale.assign(50, 1.25);
   model.calibration.fitted_on = "a test";
+  for (int k = 0; k < 50; ++k) {
+    model.calibration.scale_mixture.weight.push_back(0.6 + 0.001 * k);
+    model.calibration.scale_mixture.narrow.push_back(0.3 + 0.002 * k);
+    model.calibration.scale_mixture.wide.push_back(1.2 + 0.01 * k);
+  }
   const auto dir = testing::ScratchDir();
   SavePredictorModel(model, dir / "v2.fsgp");
   const PredictorModel back = LoadPredictorModel(dir / "v2.fsgp");
+  EXPECT_EQ(back.calibration.scale_mixture.weight, model.calibration.scale_mixture.weight);
+  EXPECT_EQ(back.calibration.scale_mixture.narrow, model.calibration.scale_mixture.narrow);
+  EXPECT_EQ(back.calibration.scale_mixture.wide, model.calibration.scale_mixture.wide);
   ASSERT_TRUE(back.root.has_value());
   EXPECT_EQ(back.root->params.data(), root.params.data());
   EXPECT_EQ(back.root->num_past_poses, 7);
@@ -361,10 +370,37 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   bad.calibration.activity_position_scale[2].resize(49);
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("activity_position_scale[2] has 49 values"));
+  // The scale mixture needs F values in each list and weights in [0, 1].
+  bad = model;
+  bad.calibration.scale_mixture = {std::vector<double>(50, 0.5), std::vector<double>(50, 0.4),
+                                   std::vector<double>(50, 1.6)};
+  EXPECT_TRUE(bad.IsValid(&error)) << error;
+  bad.calibration.scale_mixture.weight[3] = 1.5;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("scale_mixture.weight[3] = 1.5"));
+  bad.calibration.scale_mixture.weight[3] = 0.5;
+  bad.calibration.scale_mixture.wide.resize(49);
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("scale_mixture.wide"));
   // Bad factors are named.
   model.calibration.position_scale[3] = -1.0;
   EXPECT_FALSE(model.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("calibration.position_scale holds -1"));
+}
+
+// The q-quantile of v by sorting (an order statistic).
+double SortedQuantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * (v.size() - 1))];
+}
+
+std::vector<double> DrawAbsMixture(double w, double a, double b, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform;
+  std::vector<double> out(n);
+  for (double& x : out) x = std::abs(normal(rng)) * (uniform(rng) < w ? a : b);
+  return out;
 }
 
 TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
@@ -398,6 +434,35 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
     EXPECT_NEAR(after.feature[k], 0.95, 0.005) << k;
     EXPECT_NEAR(after.position[k], 0.95, 0.01) << k;
   }
+  // The scale mixture: the samples' central 50 and 80 % intervals of the kept joints'
+  // coordinates cover their share of the fitting windows' truth (through the samplers and FK,
+  // which the fit only linearised).
+  ASSERT_EQ(model.calibration.scale_mixture.weight.size(), 50u);
+  const MotionPredictor predictor(model);
+  const Skeleton& skeleton = H36mSkeleton();
+  for (int k : {9, 49}) {
+    double inside50 = 0.0, inside80 = 0.0, count = 0.0;
+    for (std::size_t w = 0; w < windows.size(); w += 2) {
+      const Forecast f = predictor.CalcForecast(windows.values[w].leftCols(12));
+      const PositionTrajectories s =
+          predictor.SamplePositions(f, {200, SamplingMode::kCoherent, w});
+      const Eigen::Matrix3Xd truth =
+          CalcJointPositionsFromArchiveFrame(skeleton, windows.values[w].col(12 + k));
+      for (int j : KeptJoints()) {
+        for (int c = 0; c < 3; ++c) {
+          std::vector<double> v;
+          for (const auto& sample : s.p_HJ) v.push_back(sample[k](c, j));
+          if (SortedQuantile(v, 0.9) - SortedQuantile(v, 0.1) < 1e-9) continue;  // the hips: fixed
+          const double y = truth(c, j);
+          inside50 += (y >= SortedQuantile(v, 0.25) && y <= SortedQuantile(v, 0.75)) ? 1.0 : 0.0;
+          inside80 += (y >= SortedQuantile(v, 0.1) && y <= SortedQuantile(v, 0.9)) ? 1.0 : 0.0;
+          count += 1.0;
+        }
+      }
+    }
+    EXPECT_NEAR(inside50 / count, 0.5, 0.06) << "step " << k + 1;
+    EXPECT_NEAR(inside80 / count, 0.8, 0.05) << "step " << k + 1;
+  }
   // Widen-only factors are max(1, the free ones).
   options.widen_only = true;
   PredictorModel plain = model;
@@ -407,6 +472,23 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
     EXPECT_EQ(widen.position_scale[k], std::max(1.0, model.calibration.position_scale[k])) << k;
     EXPECT_EQ(widen.feature_scale[k], model.calibration.feature_scale[k]) << k;
   }
+}
+
+TEST(CalibrationTest, ScaleMixtureFitRecoversAKnownMixtureAndMatchesTheQuantiles) {
+  const ScaleMixtureStep fit = FitScaleMixture(DrawAbsMixture(0.6, 0.4, 1.5, 200000, 1));
+  EXPECT_NEAR(fit.weight, 0.6, 0.03);
+  EXPECT_NEAR(fit.narrow, 0.4, 0.03);
+  EXPECT_NEAR(fit.wide, 1.5, 0.05);
+  // One Gaussian: the fit's quantiles are the data's (narrow = wide, or a weight of 0 or 1).
+  const std::vector<double> gauss = DrawAbsMixture(1.0, 1.3, 1.3, 100000, 2);
+  const ScaleMixtureStep one = FitScaleMixture(gauss);
+  const std::vector<double> back = DrawAbsMixture(one.weight, one.narrow, one.wide, 200000, 3);
+  for (double q : {0.5, 0.8, 0.95}) {
+    EXPECT_NEAR(SortedQuantile(back, q), SortedQuantile(gauss, q), 0.02 * SortedQuantile(gauss, q))
+        << q;
+  }
+  EXPECT_LE(one.narrow, one.wide);
+  EXPECT_THROW(FitScaleMixture({1.0, 2.0}), std::invalid_argument);
 }
 
 TEST(CalibrationTest, BodyActivityIsTheRmsJointSpeedInTheRootFrame) {

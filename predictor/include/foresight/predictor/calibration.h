@@ -60,7 +60,23 @@ struct CalibrationOptions {
   /// 1 = no bins. The bins' factors may be below 1: a bin's windows are alike in how much the
   /// person moves, which is what made pooled factors below 1 unsafe.
   int activity_bins = 3;
+  /// Fit ModelCalibration::scale_mixture on the calibrated positions' coordinates (P1's 16 kept
+  /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80 and 95 % intervals cover
+  /// their share per step (FitScaleMixture); false: Gaussian samples.
+  bool scale_mixture = true;
 };
+
+/// One step of a ScaleMixture (model_file.h).
+struct ScaleMixtureStep {
+  double weight = 1.0, narrow = 1.0, wide = 1.0;
+};
+
+/// The mixture whose |Z| has the 0.5, 0.8 and 0.95 quantiles of abs_z (a step's |error| / sd
+/// over held-out windows): the 0.95 quantile exactly, the 0.5 and 0.8 quantiles by least squares
+/// in log over weights in [0, 1] and narrow / wide ratios in (0, 1] (a grid of 0.02 by 0.01,
+/// refined tenfold around its best). Values from one Gaussian give narrow = wide.
+/// @throws std::invalid_argument if abs_z has fewer than 20 values or a zero median
+ScaleMixtureStep FitScaleMixture(std::vector<double> abs_z);
 
 /// The observed body activity of a window of archive frames at 25 Hz (99 x n, n >= 2) [m/s]:
 /// the RMS over consecutive frames and the 16 kept joints (KeptJoints()) of the joint speed in

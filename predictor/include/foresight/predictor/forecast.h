@@ -37,6 +37,9 @@ struct Forecast {
   Eigen::MatrixXd mean;       ///< (F x G) predictive mean
   Eigen::MatrixXd psi;        ///< (F x L G) group g's low-rank factor in columns [gL, gL + L)
   Eigen::MatrixXd noise_var;  ///< (F x G) the diagonal part (likelihood noise + jitter)
+  /// The model's calibrated tails (ModelCalibration::scale_mixture): the samplers multiply
+  /// each sample's deviation from the mean by it; the moments below are the Gaussian's.
+  ScaleMixture mixture;
 
   /// (F x F) full covariance of group g. @throws std::invalid_argument if g is out of range.
   Eigen::MatrixXd CalcCovariance(int g) const;
@@ -128,7 +131,9 @@ class MotionPredictor {
                                        const SamplingOptions& options) const;
   /// Mean and covariance of sampled positions per joint and step; step 0 is the FK of
   /// last_values (99, the last observed archive frame). The samples are those of
-  /// SamplePositions(forecast, options); the work is vectorised over samples.
+  /// SamplePositions(forecast, options) without the forecast's scale mixture: a Gaussian summary
+  /// is what the regions' sphere factors are fitted on (calibration.h), as for
+  /// CalcOccupancyLinearized. The work is vectorised over samples.
   Occupancy CalcOccupancy(const Forecast& forecast,
                           const Eigen::Ref<const Eigen::VectorXd>& last_values,
                           const SamplingOptions& options) const;

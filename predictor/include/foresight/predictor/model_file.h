@@ -26,8 +26,9 @@
 
 namespace foresight {
 
-inline constexpr std::uint32_t kModelFormatVersion = 2;
-/// Version 1 files (body model only, no calibration) still load.
+/// Version 3: the calibration may carry a scale mixture (ScaleMixture). Version 2 files (no
+/// mixture) and version 1 files (body model only, no calibration) still load.
+inline constexpr std::uint32_t kModelFormatVersion = 3;
 inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Where a model came from: enough to reproduce it and to say in every report what it saw.
@@ -59,6 +60,19 @@ struct RootModel {
   bool IsValid(std::string* error) const;
 };
 
+/// A two-scale Gaussian mixture on the sampled deviations from the forecast mean: at step k a
+/// sample's deviation is multiplied by narrow[k] with probability weight[k], else by wide[k].
+/// One uniform u per sample decides at every step (narrow where u < weight[k]) and for every
+/// group, so a sample is a whole-body future that is either near the mean or far from it: the
+/// GP's position errors are heavier-tailed than one Gaussian (kurtosis 13-60 over steps 5-50 on
+/// P1), which one scale per step cannot fit at 50, 80 and 95 % at once. Empty: none.
+struct ScaleMixture {
+  std::vector<double> weight, narrow, wide;  ///< (F) each
+  bool empty() const { return weight.empty(); }
+  /// The multiplier of a sample with uniform draw u at step k.
+  double Multiplier(int k, double u) const { return u < weight[k] ? narrow[k] : wide[k]; }
+};
+
 /// Per-step calibration of a model, fitted on held-out windows (issue 10): empty vectors mean 1.
 struct ModelCalibration {
   /// (F) multiplies the standard deviation of every group's forecast at step k (mean unchanged);
@@ -76,6 +90,10 @@ struct ModelCalibration {
   /// for one waving; this is the part of that the held-out windows can measure.
   std::vector<double> activity_edges;
   std::vector<std::vector<double>> activity_position_scale;
+  /// Applied by the samplers on top of feature_scale (MotionPredictor::SampleFeatures and all
+  /// that sample); the Gaussian consumers (CalcOccupancyLinearized, the forecast's marginal
+  /// variance) see feature_scale only.
+  ScaleMixture scale_mixture;
   std::string fitted_on;  ///< what the factors were fitted on, for reports
   bool empty() const { return feature_scale.empty() && position_scale.empty(); }
   /// The position factors (F values, or none) for a window of this activity [m/s]: its bin's

@@ -15,4 +15,8 @@ namespace foresight {
 /// and calibration. `path` is only recorded ("model").
 nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string& path);
 
+/// The scale mixture at steps 1, F / 2 and F, like "70 % x 0.55, else x 1.60 / ... at steps 1 /
+/// 25 / 50", or "none".
+std::string DescribeScaleMixture(const ScaleMixture& mixture);
+
 }  // namespace foresight
