@@ -61,8 +61,8 @@ struct CalibrationOptions {
   /// person moves, which is what made pooled factors below 1 unsafe.
   int activity_bins = 3;
   /// Fit ModelCalibration::scale_mixture on the calibrated positions' coordinates (P1's 16 kept
-  /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80 and 95 % intervals cover
-  /// their share per step (FitScaleMixture); false: Gaussian samples.
+  /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80
+  /// and 95 % intervals cover their share per step (FitScaleMixture); false: Gaussian samples.
   bool scale_mixture = true;
 };
 
