@@ -25,9 +25,8 @@ std::filesystem::path BinaryDir() { return FORESIGHT_TEST_BINARY_DIR; }
 
 std::filesystem::path ScratchDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = info != nullptr
-                         ? std::string(info->test_suite_name()) + "." + info->name()
-                         : std::string("no_test");
+  std::string name = info != nullptr ? std::string(info->test_suite_name()) + "." + info->name()
+                                     : std::string("no_test");
   for (char& c : name) {
     if (c == '/') c = '_';
   }
@@ -80,8 +79,8 @@ double RelativeDifference(const Eigen::Ref<const Eigen::MatrixXd>& a,
 namespace {
 ::testing::AssertionResult ShapeMismatch(const Eigen::Ref<const Eigen::MatrixXd>& a,
                                          const Eigen::Ref<const Eigen::MatrixXd>& b) {
-  return ::testing::AssertionFailure() << "shape " << a.rows() << "x" << a.cols() << " vs "
-                                       << b.rows() << "x" << b.cols();
+  return ::testing::AssertionFailure()
+         << "shape " << a.rows() << "x" << a.cols() << " vs " << b.rows() << "x" << b.cols();
 }
 }  // namespace
 
@@ -109,9 +108,9 @@ namespace {
   if (!(rel <= tolerance)) {
     Eigen::Index r = 0, c = 0;
     (a - b).cwiseAbs().maxCoeff(&r, &c);
-    return ::testing::AssertionFailure() << "relative difference " << rel << " > " << tolerance
-                                         << "; worst at (" << r << ", " << c << "): a = "
-                                         << a(r, c) << ", b = " << b(r, c);
+    return ::testing::AssertionFailure()
+           << "relative difference " << rel << " > " << tolerance << "; worst at (" << r << ", "
+           << c << "): a = " << a(r, c) << ", b = " << b(r, c);
   }
   return ::testing::AssertionSuccess();
 }
