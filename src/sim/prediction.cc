@@ -257,8 +257,10 @@ PredictionUpdate HumanPredictor::Update(const Motion& motion, int start_frame,
   } else {
     out.occupancy_W = ApplyRootMotion(occupancy_H, past_X_WH, root);
   }
-  ScaleOccupancySpread(predictor_.model().calibration.PositionScale(CalcBodyActivity(past)),
-                       &out.occupancy_W);
+  // A frozen root's regions cover the body's own motion only: their own factors.
+  ScaleOccupancySpread(
+      predictor_.model().calibration.PositionScale(CalcBodyActivity(past), !options_.root_motion),
+      &out.occupancy_W);
   out.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   out.regions = CalcPredictedRegions(out.occupancy_W, regions_);
   return out;

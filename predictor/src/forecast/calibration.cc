@@ -155,6 +155,9 @@ namespace {
 /// own calibration applied (feature_scale in the forecast, position_scale on the occupancy).
 struct CalibrationRatios {
   std::vector<std::vector<double>> feature, position;
+  /// The same as position for the body occupancy alone against the body's own motion (the
+  /// root's frame at each future frame): a frozen root's regions.
+  std::vector<std::vector<double>> position_frozen;
   /// Per step: |p - mean| / sigma of every coordinate of the evaluation's 16 kept joints in the
   /// frame of each future frame's own root (P1's positions), from the body occupancy; not the
   /// hips' fixed coordinates (zero spread and zero error).
@@ -184,6 +187,7 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
   out.feature.resize(F);
   out.position.resize(F);
   out.coordinate.resize(F);
+  out.position_frozen.resize(F);
   out.num_joints = static_cast<int>(joints.size());
   for (std::size_t w = 0; w < windows.size(); ++w) {
     const Eigen::MatrixXd& v = windows.values[w];
@@ -203,6 +207,8 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
     out.activity.push_back(CalcBodyActivity(v.leftCols(H)));
     const std::span<const double> position_scale =
         model.calibration.PositionScale(out.activity.back());
+    const std::span<const double> frozen_scale =
+        model.calibration.PositionScale(out.activity.back(), true);
     SamplingOptions sampling;
     sampling.num_samples = options.num_samples;
     sampling.seed = options.seed + w;
@@ -218,10 +224,14 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
       const Eigen::Matrix3Xd p_HJ = CalcJointPositionsFromArchiveFrame(skeleton, v.col(H - 1 + k));
       const Eigen::Matrix3Xd p_AJ =
           (X[H - 1 + k].linear() * p_HJ).colwise() + X[H - 1 + k].translation();
+      const double frozen = k <= static_cast<int>(frozen_scale.size()) ? frozen_scale[k - 1] : 1.0;
       for (int j : joints) {
         const double e = (p_AJ.col(j) - occ_A.mean_p_HJ[k].col(j)).norm();
         const double sigma = scale * occ_A.sigma_p_HJ[k].col(j).maxCoeff();
         out.position[k - 1].push_back(e / std::max(sigma, 1e-12));
+        const double e_H = (p_HJ.col(j) - occ_H.mean_p_HJ[k].col(j)).norm();
+        const double sigma_H = frozen * occ_H.sigma_p_HJ[k].col(j).maxCoeff();
+        out.position_frozen[k - 1].push_back(e_H / std::max(sigma_H, 1e-12));
       }
       for (int j : KeptJoints()) {
         for (int c = 0; c < 3; ++c) {
@@ -274,6 +284,24 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
         out.activity_position_scale[b].push_back(Quantile(&by_bin[b], options.coverage) /
                                                  options.kappa);
       }
+      if (!options.frozen_root) continue;
+      for (auto& bin : by_bin) bin.clear();
+      for (std::size_t w = 0; w < r.activity.size(); ++w) {
+        auto& bin = by_bin[m.calibration.ActivityBin(r.activity[w])];
+        bin.insert(bin.end(), r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
+                   r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
+      }
+      out.frozen_activity_position_scale.resize(by_bin.size());
+      for (std::size_t b = 0; b < by_bin.size(); ++b) {
+        out.frozen_activity_position_scale[b].push_back(Quantile(&by_bin[b], options.coverage) /
+                                                        options.kappa);
+      }
+    }
+  }
+  if (options.frozen_root) {
+    for (int k = 0; k < F; ++k) {
+      const double scale = Quantile(&r.position_frozen[k], options.coverage) / options.kappa;
+      out.frozen_position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
     }
   }
   for (int k = 0; k < F; ++k) {
@@ -307,6 +335,7 @@ CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
     };
     out.feature.push_back(share(r.feature[k], q));
     out.position.push_back(share(r.position[k], options.kappa));
+    out.position_frozen.push_back(share(r.position_frozen[k], options.kappa));
   }
   const std::size_t B = model.calibration.activity_position_scale.size();
   if (B == 0) return out;

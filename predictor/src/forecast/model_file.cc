@@ -201,6 +201,10 @@ json CalibrationToJson(const ModelCalibration& c) {
     j["activity_edges"] = c.activity_edges;
     j["activity_position_scale"] = c.activity_position_scale;
   }
+  if (!c.frozen_position_scale.empty()) {
+    j["frozen_position_scale"] = c.frozen_position_scale;
+    j["frozen_activity_position_scale"] = c.frozen_activity_position_scale;
+  }
   if (!c.scale_mixture.empty()) {
     j["scale_mixture"] = {{"weight", c.scale_mixture.weight},
                           {"narrow", c.scale_mixture.narrow},
@@ -222,6 +226,11 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
         Get<std::vector<std::vector<double>>>(j, "activity_position_scale", path, w);
   }
   // Optional: files before version 3 have none.
+  if (j.contains("frozen_position_scale")) {
+    c.frozen_position_scale = Get<std::vector<double>>(j, "frozen_position_scale", path, w);
+    c.frozen_activity_position_scale =
+        Get<std::vector<std::vector<double>>>(j, "frozen_activity_position_scale", path, w);
+  }
   if (j.contains("scale_mixture")) {
     const json& m = j["scale_mixture"];
     const std::string wm = "calibration.scale_mixture";
@@ -327,6 +336,14 @@ std::span<const double> ModelCalibration::PositionScale(double activity) const {
                  : std::span<const double>(activity_position_scale[bin]);
 }
 
+std::span<const double> ModelCalibration::PositionScale(double activity, bool frozen_root) const {
+  if (!frozen_root || frozen_position_scale.empty()) return PositionScale(activity);
+  const int bin = ActivityBin(activity);
+  return bin < 0 || frozen_activity_position_scale.empty()
+             ? std::span<const double>(frozen_position_scale)
+             : std::span<const double>(frozen_activity_position_scale[bin]);
+}
+
 bool PredictorModel::IsValid(std::string* error) const {
   std::string e;
   const GpConfig& c = params.config();
@@ -398,6 +415,19 @@ bool PredictorModel::IsValid(std::string* error) const {
     const std::string name = "activity_position_scale[" + std::to_string(b) + "]";
     if (bins[b].empty()) e = "PredictorModel: calibration." + name + " is empty";
     scale_ok(bins[b], name.c_str());
+  }
+  scale_ok(calibration.frozen_position_scale, "frozen_position_scale");
+  const auto& frozen_bins = calibration.frozen_activity_position_scale;
+  if (e.empty() && !frozen_bins.empty() &&
+      (frozen_bins.size() != bins.size() || calibration.frozen_position_scale.empty())) {
+    e = "PredictorModel: calibration has " + std::to_string(frozen_bins.size()) +
+        " frozen_activity_position_scale bins for " + std::to_string(bins.size()) +
+        " activity bins" + (calibration.frozen_position_scale.empty() ? " and no pooled ones" : "");
+  }
+  for (std::size_t b = 0; e.empty() && b < frozen_bins.size(); ++b) {
+    const std::string name = "frozen_activity_position_scale[" + std::to_string(b) + "]";
+    if (frozen_bins[b].empty()) e = "PredictorModel: calibration." + name + " is empty";
+    scale_ok(frozen_bins[b], name.c_str());
   }
   if (error != nullptr) *error = e;
   return e.empty();

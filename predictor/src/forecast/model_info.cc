@@ -50,6 +50,9 @@ nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string&
                         {"activity_edges", model.calibration.activity_edges},
                         {"activity_position_scale", model.calibration.activity_position_scale},
                         {"fitted_on", model.calibration.fitted_on}};
+  out["calibration"]["frozen_position_scale"] = model.calibration.frozen_position_scale;
+  out["calibration"]["frozen_activity_position_scale"] =
+      model.calibration.frozen_activity_position_scale;
   const ScaleMixture& mix = model.calibration.scale_mixture;
   out["calibration"]["scale_mixture"] =
       mix.empty()

@@ -358,6 +358,19 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   EXPECT_EQ(binned.calibration.PositionScale(std::nan(""))[7], 1.25);  // the pooled factors
   EXPECT_EQ(back.calibration.ActivityBin(0.2), -1);                    // no bins
   EXPECT_EQ(back.calibration.PositionScale(0.2)[7], 1.25);
+  EXPECT_EQ(binned.calibration.PositionScale(0.2, true)[7], 0.75);  // no frozen factors: these
+  // Frozen-root factors: round trip and which the frozen root gets.
+  model.calibration.frozen_position_scale.assign(50, 0.9);
+  model.calibration.frozen_activity_position_scale = {
+      std::vector<double>(50, 0.4), std::vector<double>(50, 0.6), std::vector<double>(50, 1.1)};
+  SavePredictorModel(model, dir / "frozen.fsgp");
+  const PredictorModel frozen = LoadPredictorModel(dir / "frozen.fsgp");
+  EXPECT_EQ(frozen.calibration.frozen_position_scale, model.calibration.frozen_position_scale);
+  EXPECT_EQ(frozen.calibration.frozen_activity_position_scale,
+            model.calibration.frozen_activity_position_scale);
+  EXPECT_EQ(frozen.calibration.PositionScale(0.2, true)[7], 0.6);
+  EXPECT_EQ(frozen.calibration.PositionScale(0.2, false)[7], 0.75);
+  EXPECT_EQ(frozen.calibration.PositionScale(std::nan(""), true)[7], 0.9);  // the pooled ones
   PredictorModel bad = model;
   bad.calibration.activity_edges = {0.3, 0.1};
   std::string error;
@@ -366,6 +379,10 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   bad.calibration.activity_edges = {0.1};
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("3 activity bins but 1 activity_edges"));
+  bad = model;
+  bad.calibration.frozen_activity_position_scale.pop_back();
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("2 frozen_activity_position_scale bins for 3 activity bins"));
   bad = model;
   bad.calibration.activity_position_scale[2].resize(49);
   EXPECT_FALSE(bad.IsValid(&error));
@@ -433,7 +450,11 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
     // On its own fitting windows the coverage is the quantile's up to ties and one value.
     EXPECT_NEAR(after.feature[k], 0.95, 0.005) << k;
     EXPECT_NEAR(after.position[k], 0.95, 0.01) << k;
+    EXPECT_NEAR(after.position_frozen[k], 0.95, 0.01) << k;
   }
+  // Without the root's uncertainty and error the frozen factors differ from the root-applied ones.
+  ASSERT_EQ(model.calibration.frozen_position_scale.size(), 50u);
+  EXPECT_NE(model.calibration.frozen_position_scale[9], model.calibration.position_scale[9]);
   // The scale mixture: the samples' central 50 and 80 % intervals of the kept joints'
   // coordinates cover their share of the fitting windows' truth (through the samplers and FK,
   // which the fit only linearised).

@@ -64,6 +64,9 @@ struct CalibrationOptions {
   /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80
   /// and 95 % intervals cover their share per step (FitScaleMixture); false: Gaussian samples.
   bool scale_mixture = true;
+  /// Fit ModelCalibration::frozen_position_scale (and per bin): the spheres of the body
+  /// occupancy alone, for a simulated person whose root stays put.
+  bool frozen_root = true;
 };
 
 /// One step of a ScaleMixture (model_file.h).
@@ -98,6 +101,7 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
 /// kappa sigma_max, with the model's own calibration applied (as FitModelCalibration measures).
 struct CalibrationCoverage {
   std::vector<double> feature, position;
+  std::vector<double> position_frozen;  ///< the frozen root's spheres (body occupancy alone)
   /// Per activity bin of the model's calibration (B x F), when it has bins.
   std::vector<std::vector<double>> position_by_activity;
 };

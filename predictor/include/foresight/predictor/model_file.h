@@ -90,6 +90,12 @@ struct ModelCalibration {
   /// for one waving; this is the part of that the held-out windows can measure.
   std::vector<double> activity_edges;
   std::vector<std::vector<double>> activity_position_scale;
+  /// The same factors for a person whose root stays where it is (the simulation's frozen root,
+  /// `root_motion: false`): fitted on the body occupancy alone in the root's frame, against
+  /// the body's own motion, since that is all such a region has to cover. Pooled (F) and per
+  /// activity bin (B x F, when there are bins); empty: the root-applied factors above serve.
+  std::vector<double> frozen_position_scale;
+  std::vector<std::vector<double>> frozen_activity_position_scale;
   /// Applied by the samplers on top of feature_scale (MotionPredictor::SampleFeatures and all
   /// that sample); the Gaussian consumers (CalcOccupancyLinearized, the forecast's marginal
   /// variance) see feature_scale only.
@@ -100,6 +106,9 @@ struct ModelCalibration {
   /// when the calibration is conditioned on activity and the activity is finite, else
   /// position_scale.
   std::span<const double> PositionScale(double activity) const;
+  /// The factors for a frozen root: its bin's (or pooled) frozen factors when there are some,
+  /// else PositionScale(activity).
+  std::span<const double> PositionScale(double activity, bool frozen_root) const;
   /// The bin of activity (0 .. B - 1), or -1 without bins or for a non-finite activity.
   int ActivityBin(double activity) const;
 };
