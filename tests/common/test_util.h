@@ -2,12 +2,12 @@
 // comparison in the style of Drake's CompareMatrices, and fixture loading.
 #pragma once
 
-#include <filesystem>
-#include <string>
+#include <gtest/gtest.h>
 
 #include <Eigen/Core>
-#include <gtest/gtest.h>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace foresight::testing {
 
