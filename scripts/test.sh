@@ -57,11 +57,13 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 # Left out under the sanitizers, each a slow repeat of code the suite covers there on smaller
 # inputs (together 5.5 of the 8 min this step took): eval on 1 and 2 threads, training twice,
 # the quick P1 evaluation, a real training slice, info's parameter counts of every model, the
-# side-by-side video, and the two Chromium page loads (the pages are written under the sanitizers
-# by RunReportTest and the sweep tests).
+# side-by-side video, the scale mixture's coverage through 200 samples per window (6 min under
+# ASan; the sampler's mixture is tested there by ForecastTest), and the two Chromium page loads
+# (the pages are written under the sanitizers by RunReportTest and the sweep tests).
 asan_skip='^(DeterminismTest\.EvalDoesNotDependOnTheThreadCount|DeterminismTest\.TrainRepeatsExactly'
 asan_skip+='|cli_eval_p1_quick|cli_info_json_counts|TrainingDataTest\.TrainingOnARealSliceBeatsZeroVelocity'
-asan_skip+='|CompareTest\.SmokeUnderReactiveAndGp|ReportBrowserTest\..*)$'
+asan_skip+='|CompareTest\.SmokeUnderReactiveAndGp|CalibrationTest\.ScaleMixtureSamplesCover.*'
+asan_skip+='|ReportBrowserTest\..*)$'
 ctest --test-dir build-asan --output-on-failure -j"$jobs" -LE no_sanitizer -E "$asan_skip"
 
 echo "== fuzzing (libFuzzer, 20 s per harness; scripts/fuzz.sh --time N for longer) == (at $(( $(date +%s) - start )) s)"

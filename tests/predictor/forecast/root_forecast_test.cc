@@ -439,6 +439,7 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
   options.widen_only = false;
   options.activity_bins = 1;
+  options.scale_mixture = false;  // ScaleMixtureSamplesCoverTheirShareOfTheFittingWindows
   const CalibrationCoverage before = CalcCalibrationCoverage(model, windows, options);
   model.calibration = FitModelCalibration(model, windows, options);
   ASSERT_EQ(model.calibration.feature_scale.size(), 50u);
@@ -455,9 +456,34 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   // Without the root's uncertainty and error the frozen factors differ from the root-applied ones.
   ASSERT_EQ(model.calibration.frozen_position_scale.size(), 50u);
   EXPECT_NE(model.calibration.frozen_position_scale[9], model.calibration.position_scale[9]);
-  // The scale mixture: the samples' central 50 and 80 % intervals of the kept joints'
-  // coordinates cover their share of the fitting windows' truth (through the samplers and FK,
-  // which the fit only linearised).
+  // Widen-only factors are max(1, the free ones).
+  options.widen_only = true;
+  PredictorModel plain = model;
+  plain.calibration = {};
+  const ModelCalibration widen = FitModelCalibration(plain, windows, options);
+  for (int k = 0; k < 50; ++k) {
+    EXPECT_EQ(widen.position_scale[k], std::max(1.0, model.calibration.position_scale[k])) << k;
+    EXPECT_EQ(widen.feature_scale[k], model.calibration.feature_scale[k]) << k;
+  }
+}
+
+// The scale mixture: the samples' central 50 and 80 % intervals of the kept joints' coordinates
+// cover their share of the fitting windows' truth, through the samplers and FK, which the fit
+// only linearised. (Not under the sanitizers: 200 samples of 50 steps per window.)
+TEST(CalibrationTest, ScaleMixtureSamplesCoverTheirShareOfTheFittingWindows) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  MotionSet set = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S1"}, load);
+  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
+  PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
+                                            "models" / "p1_6d_paper.fsgp");
+  model.calibration = {};
+  CalibrationOptions options;
+  options.widen_only = false;
+  options.activity_bins = 1;
+  options.frozen_root = false;
+  model.calibration = FitModelCalibration(model, windows, options);
   ASSERT_EQ(model.calibration.scale_mixture.weight.size(), 50u);
   const MotionPredictor predictor(model);
   const Skeleton& skeleton = H36mSkeleton();
@@ -473,25 +499,18 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
         for (int c = 0; c < 3; ++c) {
           std::vector<double> v;
           for (const auto& sample : s.p_HJ) v.push_back(sample[k](c, j));
-          if (SortedQuantile(v, 0.9) - SortedQuantile(v, 0.1) < 1e-9) continue;  // the hips: fixed
+          std::sort(v.begin(), v.end());
+          auto at = [&](double q) { return v[static_cast<std::size_t>(q * (v.size() - 1))]; };
+          if (at(0.9) - at(0.1) < 1e-9) continue;  // the hips: fixed
           const double y = truth(c, j);
-          inside50 += (y >= SortedQuantile(v, 0.25) && y <= SortedQuantile(v, 0.75)) ? 1.0 : 0.0;
-          inside80 += (y >= SortedQuantile(v, 0.1) && y <= SortedQuantile(v, 0.9)) ? 1.0 : 0.0;
+          inside50 += (y >= at(0.25) && y <= at(0.75)) ? 1.0 : 0.0;
+          inside80 += (y >= at(0.1) && y <= at(0.9)) ? 1.0 : 0.0;
           count += 1.0;
         }
       }
     }
     EXPECT_NEAR(inside50 / count, 0.5, 0.06) << "step " << k + 1;
     EXPECT_NEAR(inside80 / count, 0.8, 0.05) << "step " << k + 1;
-  }
-  // Widen-only factors are max(1, the free ones).
-  options.widen_only = true;
-  PredictorModel plain = model;
-  plain.calibration = {};
-  const ModelCalibration widen = FitModelCalibration(plain, windows, options);
-  for (int k = 0; k < 50; ++k) {
-    EXPECT_EQ(widen.position_scale[k], std::max(1.0, model.calibration.position_scale[k])) << k;
-    EXPECT_EQ(widen.feature_scale[k], model.calibration.feature_scale[k]) << k;
   }
 }
 
@@ -561,6 +580,7 @@ TEST(CalibrationTest, ActivityBinsCoverTheirShareOfTheirOwnWindows) {
   CalibrationOptions options;
   options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
   options.activity_bins = 2;
+  options.scale_mixture = false;
   model.calibration = FitModelCalibration(model, windows, options);
   const ModelCalibration& c = model.calibration;
   ASSERT_EQ(c.activity_edges.size(), 1u);
