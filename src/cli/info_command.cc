@@ -109,25 +109,8 @@ void RunModelInfo(const std::string& path, bool json) {
         cal.fitted_on.c_str(), at(cal.feature_scale, 0), at(cal.feature_scale, F / 2 - 1),
         at(cal.feature_scale, F - 1), at(cal.position_scale, 0), at(cal.position_scale, F / 2 - 1),
         at(cal.position_scale, F - 1), F / 2, F);
-    for (std::size_t b = 0; b < cal.activity_position_scale.size(); ++b) {
-      const auto& s = cal.activity_position_scale[b];
-      std::printf("    body activity %s: position sd x %.2f / %.2f / %.2f\n",
-                  ActivityBinLabel(cal, static_cast<int>(b)).c_str(), at(s, 0), at(s, F / 2 - 1),
-                  at(s, F - 1));
-    }
-    if (!cal.frozen_position_scale.empty()) {
-      const auto& s = cal.frozen_position_scale;
-      std::printf("    frozen root: position sd x %.2f / %.2f / %.2f\n", at(s, 0), at(s, F / 2 - 1),
-                  at(s, F - 1));
-      for (std::size_t b = 0; b < cal.frozen_activity_position_scale.size(); ++b) {
-        const auto& f = cal.frozen_activity_position_scale[b];
-        std::printf("      body activity %s: position sd x %.2f / %.2f / %.2f\n",
-                    ActivityBinLabel(cal, static_cast<int>(b)).c_str(), at(f, 0), at(f, F / 2 - 1),
-                    at(f, F - 1));
-      }
-    }
-    if (!cal.scale_mixture.empty()) {
-      std::printf("    sample tails: %s\n", DescribeScaleMixture(cal.scale_mixture).c_str());
+    for (const std::string& line : DescribeCalibrationDetails(cal)) {
+      std::printf("    %s\n", line.c_str());
     }
   }
 }

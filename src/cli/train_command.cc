@@ -234,25 +234,8 @@ void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
       c.feature_scale[0], c.feature_scale[F / 2 - 1], c.feature_scale[F - 1], c.position_scale[0],
       c.position_scale[F / 2 - 1], c.position_scale[F - 1], F / 2, F);
-  for (std::size_t b = 0; b < c.activity_position_scale.size(); ++b) {
-    const auto& scale = c.activity_position_scale[b];
-    std::printf("train:   body activity %s: position sd x %.2f / %.2f / %.2f\n",
-                ActivityBinLabel(c, static_cast<int>(b)).c_str(), scale[0], scale[F / 2 - 1],
-                scale[F - 1]);
-  }
-  if (!c.frozen_position_scale.empty()) {
-    const auto& s = c.frozen_position_scale;
-    std::printf("train:   frozen root: position sd x %.2f / %.2f / %.2f\n", s[0], s[F / 2 - 1],
-                s[F - 1]);
-    for (std::size_t b = 0; b < c.frozen_activity_position_scale.size(); ++b) {
-      const auto& scale = c.frozen_activity_position_scale[b];
-      std::printf("train:     body activity %s: position sd x %.2f / %.2f / %.2f\n",
-                  ActivityBinLabel(c, static_cast<int>(b)).c_str(), scale[0], scale[F / 2 - 1],
-                  scale[F - 1]);
-    }
-  }
-  if (!c.scale_mixture.empty()) {
-    std::printf("train:   sample tails: %s\n", DescribeScaleMixture(c.scale_mixture).c_str());
+  for (const std::string& line : DescribeCalibrationDetails(c)) {
+    std::printf("train:   %s\n", line.c_str());
   }
   std::fflush(stdout);
 }

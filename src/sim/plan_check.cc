@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include "foresight/predictor/error.h"
 #include "foresight/sim/panda.h"
@@ -273,9 +274,7 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
   // is no reason to slow down (the person touching the base is a contact the metrics count,
   // like one with the table).
   const size_t fixed = NumBaseCapsules();
-  StopSweep stop_now(
-      plan, retimed.path_time[0], retimed.alpha[0], t_r,
-      CalcStopTimeBound(plan.trajectory(), retimed.path_time[0], retimed.alpha[0], t_r));
+  std::optional<StopSweep> stop_now;  // leave_regions' reference, built on its first use
   PlanCheckResult result;
   for (int k = 0; k < n; ++k) {
     const double s = retimed.path_time[k];
@@ -296,11 +295,17 @@ PlanCheckResult CheckRetimedPlan(const PlanPreview& plan, double alpha_target, d
         t_end, &hit);
     if (hit.robot >= 0) hit.robot += static_cast<int>(fixed);
     result.margin_min = std::min(result.margin_min, margin);
-    if (!(margin >= 0.0) && options.leave_regions && std::isfinite(margin) &&
-        LeavesRegions(plan, retimed, k, t_s, reach, t_k, t_end, regions, options, fixed, robot,
-                      &stop_now)) {
-      ++result.samples_leaving;
-      continue;
+    if (!(margin >= 0.0) && options.leave_regions && std::isfinite(margin)) {
+      const double s_0 = retimed.path_time[0], alpha_0 = retimed.alpha[0];
+      if (!stop_now) {
+        stop_now.emplace(plan, s_0, alpha_0, t_r,
+                         CalcStopTimeBound(plan.trajectory(), s_0, alpha_0, t_r));
+      }
+      if (LeavesRegions(plan, retimed, k, t_s, reach, t_k, t_end, regions, options, fixed, robot,
+                        &*stop_now)) {
+        ++result.samples_leaving;
+        continue;
+      }
     }
     if (!(margin >= 0.0)) {  // NaN fails too
       result.pass = false;

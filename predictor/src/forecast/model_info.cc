@@ -1,8 +1,10 @@
 // MakeModelInfoJson (model_info.h).
 #include "foresight/predictor/model_info.h"
 
+#include <algorithm>
 #include <cstdio>
 
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/rotation.h"
 
 namespace foresight {
@@ -72,6 +74,34 @@ std::string DescribeScaleMixture(const ScaleMixture& mixture) {
     out += buf;
   }
   return out + " at steps 1 / " + std::to_string(F / 2) + " / " + std::to_string(F);
+}
+
+std::vector<std::string> DescribeCalibrationDetails(const ModelCalibration& c) {
+  const std::size_t F = std::max(c.feature_scale.size(), c.position_scale.size());
+  auto steps = [&](const std::vector<double>& v) {
+    auto at = [&](std::size_t k) { return k < v.size() ? v[k] : 1.0; };
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "position sd x %.2f / %.2f / %.2f", at(0), at(F / 2 - 1),
+                  at(F - 1));
+    return std::string(buf);
+  };
+  auto bins = [&](const std::vector<std::vector<double>>& factors, const std::string& indent,
+                  std::vector<std::string>* out) {
+    for (std::size_t b = 0; b < factors.size(); ++b) {
+      out->push_back(indent + "body activity " + ActivityBinLabel(c, static_cast<int>(b)) + ": " +
+                     steps(factors[b]));
+    }
+  };
+  std::vector<std::string> out;
+  if (F == 0) return out;
+  bins(c.activity_position_scale, "", &out);
+  if (!c.frozen_position_scale.empty()) {
+    out.push_back("frozen root: " + steps(c.frozen_position_scale));
+    bins(c.frozen_activity_position_scale, "  ", &out);
+  }
+  if (!c.scale_mixture.empty())
+    out.push_back("sample tails: " + DescribeScaleMixture(c.scale_mixture));
+  return out;
 }
 
 }  // namespace foresight
