@@ -89,11 +89,24 @@ void RunModelInfo(const std::string& path, bool json) {
   std::printf("  command: %s\n", p.command.c_str());
   if (model.root.has_value()) {
     const GpConfig& rc = model.root->params.config();
+    std::string variance;
+    if (model.root->noise_a.size() > 0) {
+      variance = ", speed-dependent variance";
+      const auto& edges = model.root->noise_bin_edges;
+      if (!edges.empty()) {
+        variance += " in " + std::to_string(edges.size() + 1) + " speed bins (edges";
+        for (double e : edges) {
+          char buf[32];
+          std::snprintf(buf, sizeof buf, " %g", e);
+          variance += buf;
+        }
+        variance += " m/s)";
+      }
+    }
     std::printf(
         "  root forecaster: learned (3 groups: forward, lateral, yaw; %d past poses, M = %d, "
         "L = %d%s)\n",
-        model.root->num_past_poses, rc.num_inducing, rc.num_latents,
-        model.root->noise_a.size() > 0 ? ", speed-dependent variance" : "");
+        model.root->num_past_poses, rc.num_inducing, rc.num_latents, variance.c_str());
   } else {
     std::printf("  root forecaster: none (the simulation uses constant velocity)\n");
   }

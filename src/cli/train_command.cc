@@ -73,6 +73,7 @@ struct TrainCommandOptions {
   std::string calibration_body;
   std::string body_from;
   int root_epochs = 20;
+  bool no_root_speed_bins = false;
   TrainOptions train;
   std::string command_line;
 };
@@ -131,6 +132,7 @@ void TrainRoot(const TrainCommandOptions& o, const MotionSet& set,
   RootTrainOptions ro;
   ro.train = o.train;
   ro.train.max_epochs = o.root_epochs;
+  if (o.no_root_speed_bins) ro.noise_speed_edges.clear();
   ro.num_inducing = o.num_inducing;
   ro.num_latents = o.num_latents;
   std::function<void(const EpochReport&)> progress;
@@ -468,6 +470,8 @@ void SetupTrainCommand(CLI::App& app) {
   cmd->add_option("--root-epochs", o->root_epochs, "Maximum epochs of the root forecaster")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_flag("--no-root-speed-bins", o->no_root_speed_bins,
+                "Fit the root's variance model with one intercept, not one per speed bin");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, cmd]() {
     o->command_line = CommandLineOf(*cmd);

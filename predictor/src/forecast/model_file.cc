@@ -143,15 +143,22 @@ GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
 }
 
 json RootToJson(const RootModel& r) {
-  return {{"config", ConfigToJson(r.params.config())},
-          {"num_past_poses", r.num_past_poses},
-          {"pose_dt", r.pose_dt},
-          {"input_scale", VectorToJson(r.input_scale)},
-          {"output_scale", VectorToJson(r.output_scale)},
-          {"velocity_window", r.velocity_window},
-          {"noise_a", MatrixToJson(r.noise_a)},
-          {"noise_speed", MatrixToJson(r.noise_speed)},
-          {"noise_yaw_rate", MatrixToJson(r.noise_yaw_rate)}};
+  json j = {{"config", ConfigToJson(r.params.config())},
+            {"num_past_poses", r.num_past_poses},
+            {"pose_dt", r.pose_dt},
+            {"input_scale", VectorToJson(r.input_scale)},
+            {"output_scale", VectorToJson(r.output_scale)},
+            {"velocity_window", r.velocity_window},
+            {"noise_a", MatrixToJson(r.noise_a)},
+            {"noise_speed", MatrixToJson(r.noise_speed)},
+            {"noise_yaw_rate", MatrixToJson(r.noise_yaw_rate)}};
+  if (!r.noise_bin_edges.empty()) {
+    j["noise_bin_edges"] = r.noise_bin_edges;
+    json bins = json::array();
+    for (const Eigen::MatrixXd& m : r.noise_bin_a) bins.push_back(MatrixToJson(m));
+    j["noise_bin_a"] = bins;
+  }
+  return j;
 }
 
 // Before any parameters are allocated: a corrupt header can declare sizes that would take
@@ -190,6 +197,16 @@ RootModel RootFromJson(const json& j, const std::filesystem::path& path, std::ui
   r.noise_a = GetMatrix(j, "noise_a", path, w);
   r.noise_speed = GetMatrix(j, "noise_speed", path, w);
   r.noise_yaw_rate = GetMatrix(j, "noise_yaw_rate", path, w);
+  // Optional: files before version 4 have no speed bins.
+  if (j.contains("noise_bin_edges")) {
+    r.noise_bin_edges = Get<std::vector<double>>(j, "noise_bin_edges", path, w);
+    const json bins = Get<json>(j, "noise_bin_a", path, w);
+    if (!bins.is_array()) throw InputError(path, 0, "field 'root.noise_bin_a' must be an array");
+    for (std::size_t b = 0; b < bins.size(); ++b) {
+      const std::string key = "noise_bin_a[" + std::to_string(b) + "]";
+      r.noise_bin_a.push_back(GetMatrix(json{{key, bins[b]}}, key.c_str(), path, w));
+    }
+  }
   return r;
 }
 

@@ -43,7 +43,8 @@ nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string&
                    {"num_inducing", rc.num_inducing},
                    {"num_latents", rc.num_latents},
                    {"num_stored_doubles", model.root->params.data().size()},
-                   {"variance_model", model.root->noise_a.size() > 0}};
+                   {"variance_model", model.root->noise_a.size() > 0},
+                   {"variance_speed_edges", model.root->noise_bin_edges}};
   } else {
     out["root"] = nullptr;
   }

@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
+#include <span>
+#include <vector>
 
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/root_trajectory.h"
@@ -15,37 +18,44 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
 /// Weighted least squares for E[y] = A c with c >= 0 (active set: the most negative coefficient
-/// is pinned to 0 until none is negative). A is n x 3.
-Vector3d SolveNonNegative(const Eigen::MatrixX3d& A, const Eigen::VectorXd& y,
-                          const Eigen::VectorXd& w) {
-  std::array<bool, 3> free{true, true, true};
-  for (int iter = 0; iter < 3; ++iter) {
-    std::vector<int> cols;
-    for (int j = 0; j < 3; ++j) {
+/// is pinned to 0 until none is negative).
+Eigen::VectorXd SolveNonNegative(const Eigen::MatrixXd& A, const Eigen::VectorXd& y,
+                                 const Eigen::VectorXd& w) {
+  const Eigen::Index p = A.cols();
+  std::vector<bool> free(static_cast<std::size_t>(p), true);
+  const Eigen::MatrixXd Aw = A.array().colwise() * w.array();
+  const Eigen::MatrixXd N_all = A.transpose() * Aw;
+  const Eigen::VectorXd b_all = Aw.transpose() * y;
+  for (Eigen::Index iter = 0; iter < p; ++iter) {
+    std::vector<Eigen::Index> cols;
+    for (Eigen::Index j = 0; j < p; ++j) {
       if (free[j]) cols.push_back(j);
     }
-    Vector3d c = Vector3d::Zero();
+    Eigen::VectorXd c = Eigen::VectorXd::Zero(p);
     if (cols.empty()) return c;
-    const int m = static_cast<int>(cols.size());
-    Eigen::MatrixXd N = Eigen::MatrixXd::Zero(m, m);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(m);
-    for (Eigen::Index n = 0; n < A.rows(); ++n) {
-      for (int i = 0; i < m; ++i) {
-        b(i) += w(n) * A(n, cols[i]) * y(n);
-        for (int j = 0; j < m; ++j) N(i, j) += w(n) * A(n, cols[i]) * A(n, cols[j]);
-      }
+    const Eigen::Index m = static_cast<Eigen::Index>(cols.size());
+    Eigen::MatrixXd N(m, m);
+    Eigen::VectorXd b(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      b(i) = b_all(cols[i]);
+      for (Eigen::Index j = 0; j < m; ++j) N(i, j) = N_all(cols[i], cols[j]);
     }
     N.diagonal().array() += 1e-12 * (N.diagonal().maxCoeff() + 1e-300);
     const Eigen::VectorXd sol = N.ldlt().solve(b);
-    int worst = -1;
-    for (int i = 0; i < m; ++i) {
+    Eigen::Index worst = -1;
+    for (Eigen::Index i = 0; i < m; ++i) {
       c(cols[i]) = sol(i);
       if (sol(i) < 0 && (worst < 0 || sol(i) < c(worst))) worst = cols[i];
     }
     if (worst < 0) return c;
     free[worst] = false;
   }
-  return Vector3d::Zero();
+  return Eigen::VectorXd::Zero(p);
+}
+
+/// The speed bin of s: the number of edges at or below it.
+int SpeedBin(std::span<const double> edges, double s) {
+  return static_cast<int>(std::upper_bound(edges.begin(), edges.end(), s) - edges.begin());
 }
 
 }  // namespace
@@ -81,12 +91,28 @@ bool RootModel::IsValid(std::string* error) const {
              noise_a.size() != noise_speed.size() || noise_a.size() != noise_yaw_rate.size()) {
     e = "RootModel: the variance model must be empty or three F x 3 matrices of finite values "
         ">= 0";
+  } else if (noise_bin_a.size() != noise_bin_edges.size() ||
+             (!noise_bin_edges.empty() && noise_a.size() == 0) ||
+             !std::is_sorted(noise_bin_edges.begin(), noise_bin_edges.end(),
+                             std::less_equal<double>()) ||
+             !std::all_of(noise_bin_edges.begin(), noise_bin_edges.end(),
+                          [](double e) { return std::isfinite(e) && e > 0.0; }) ||
+             !std::all_of(noise_bin_a.begin(), noise_bin_a.end(), [&](const Eigen::MatrixXd& m) {
+               return m.size() > 0 && m.rows() == noise_a.rows() && noise_ok(m);
+             })) {
+    e = "RootModel: the variance model's speed bins must be strictly ascending finite edges > 0 "
+        "[m/s], one F x 3 matrix of finite values >= 0 per edge (noise_bin_a), and noise_a";
   } else if (velocity_window < 1 || velocity_window >= num_past_poses) {
     e = "RootModel::velocity_window = " + std::to_string(velocity_window) +
         "; must be in [1, H - 1]";
   }
   if (error != nullptr) *error = e;
   return e.empty();
+}
+
+Eigen::MatrixXd RootModel::NoiseIntercept(double speed) const {
+  const int bin = SpeedBin(noise_bin_edges, speed);
+  return bin == 0 ? noise_a : Eigen::MatrixXd(noise_a + noise_bin_a[bin - 1]);
 }
 
 RootInput MakeRootInput(const RootModel& model, const Eigen::Ref<const Eigen::Matrix3Xd>& path) {
@@ -140,7 +166,8 @@ Forecast RootForecaster::CalcForecastFromPath(
   if (model_.noise_a.size() == 0) return f;
   const double s2 = input.speed * input.speed, w2 = input.yaw_rate * input.yaw_rate;
   f.noise_var =
-      (model_.noise_a + s2 * model_.noise_speed + w2 * model_.noise_yaw_rate).cwiseMax(1e-12);
+      (model_.NoiseIntercept(input.speed) + s2 * model_.noise_speed + w2 * model_.noise_yaw_rate)
+          .cwiseMax(1e-12);
   return f;
 }
 
@@ -298,25 +325,29 @@ RootTrainResult TrainRootModel(const RootTrainOptions& options, const RootWindow
   result.num_training_windows = static_cast<long>(train.size());
   result.num_validation_windows = static_cast<long>(val.size());
   if (result.summary.status == TrainStatus::kFailed) return result;
-  if (val.size() > 0) model = FitRootNoiseModel(RootForecaster(model), val);
+  if (val.size() > 0) {
+    model = FitRootNoiseModel(RootForecaster(model), val, options.noise_speed_edges);
+  }
   return result;
 }
 
-RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSet& windows) {
+RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSet& windows,
+                            std::span<const double> speed_edges, int min_windows_per_bin) {
   RootModel model = forecaster.model();
   const int H = model.num_past_poses, F = forecaster.num_steps();
   const Eigen::Index n = static_cast<Eigen::Index>(windows.size());
   FORESIGHT_THROW_UNLESS(n >= 3, "the variance model needs at least 3 windows");
+  FORESIGHT_THROW_UNLESS(std::is_sorted(speed_edges.begin(), speed_edges.end()),
+                         "the variance model's speed edges must be ascending");
   // Per window: covariates, and per step and component the residual and the latent variance.
-  Eigen::MatrixX3d A(n, 3);
+  std::vector<RootInput> inputs;
   std::vector<Eigen::MatrixXd> r2(kNumRootComponents, Eigen::MatrixXd(n, F));
   std::vector<Eigen::MatrixXd> latent(kNumRootComponents, Eigen::MatrixXd(n, F));
   for (Eigen::Index w = 0; w < n; ++w) {
     const Eigen::Matrix3Xd& path = windows.paths[w];
-    const RootInput in = MakeRootInput(model, path);
-    const Forecast f = forecaster.CalcGpForecast(in);
+    inputs.push_back(MakeRootInput(model, path));
+    const Forecast f = forecaster.CalcGpForecast(inputs.back());
     const Eigen::MatrixXd latent_var = f.CalcMarginalVariance() - f.noise_var;
-    A.row(w) << 1.0, in.speed * in.speed, in.yaw_rate * in.yaw_rate;
     for (int g = 0; g < kNumRootComponents; ++g) {
       for (int k = 0; k < F; ++k) {
         const double r = path(g, H + k) - f.mean(k, g);
@@ -325,9 +356,38 @@ RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSe
       }
     }
   }
+  // The speed bins: a bin with too few windows is merged into the one below it (the lowest into
+  // the one above), from the top, so that every bin's intercept is measured.
+  std::vector<double> edges(speed_edges.begin(), speed_edges.end());
+  for (bool merged = true; merged && !edges.empty();) {
+    merged = false;
+    std::vector<int> count(edges.size() + 1, 0);
+    for (const RootInput& in : inputs) ++count[static_cast<std::size_t>(SpeedBin(edges, in.speed))];
+    for (std::size_t b = edges.size() + 1; b-- > 0;) {
+      if (count[b] < min_windows_per_bin) {
+        edges.erase(edges.begin() + static_cast<std::ptrdiff_t>(b > 0 ? b - 1 : 0));
+        merged = true;
+        break;
+      }
+    }
+  }
+  const int B = static_cast<int>(edges.size());
+  // Columns: 1, the indicators of bins 1..B-1, s², w².
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, B + 3);
+  for (Eigen::Index w = 0; w < n; ++w) {
+    const RootInput& in = inputs[static_cast<std::size_t>(w)];
+    A(w, 0) = 1.0;
+    const int bin = SpeedBin(edges, in.speed);
+    if (bin > 0) A(w, bin) = 1.0;
+    A(w, B + 1) = in.speed * in.speed;
+    A(w, B + 2) = in.yaw_rate * in.yaw_rate;
+  }
   model.noise_a.resize(F, kNumRootComponents);
   model.noise_speed.resize(F, kNumRootComponents);
   model.noise_yaw_rate.resize(F, kNumRootComponents);
+  model.noise_bin_edges = edges;
+  model.noise_bin_a.assign(static_cast<std::size_t>(B),
+                           Eigen::MatrixXd::Zero(F, kNumRootComponents));
   for (int g = 0; g < kNumRootComponents; ++g) {
     for (int k = 0; k < F; ++k) {
       const Eigen::VectorXd y = r2[g].col(k) - latent[g].col(k);
@@ -335,7 +395,8 @@ RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSe
       // A floor on the variance in the weights keeps windows with an almost exact forecast
       // (a person at rest) from taking all the weight.
       const double floor = std::max(1e-3 * std::abs(y.mean()), 1e-12);
-      Vector3d c(std::max(y.mean(), 1e-10), 0.0, 0.0);
+      Eigen::VectorXd c = Eigen::VectorXd::Zero(B + 3);
+      c(0) = std::max(y.mean(), 1e-10);
       Eigen::VectorXd wts(n);
       for (int iter = 0; iter < 8; ++iter) {
         const Eigen::VectorXd var = (latent[g].col(k) + A * c).cwiseMax(floor);
@@ -344,8 +405,9 @@ RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSe
         c(0) = std::max(c(0), 1e-10);
       }
       model.noise_a(k, g) = c(0);
-      model.noise_speed(k, g) = c(1);
-      model.noise_yaw_rate(k, g) = c(2);
+      for (int b = 1; b <= B; ++b) model.noise_bin_a[static_cast<std::size_t>(b - 1)](k, g) = c(b);
+      model.noise_speed(k, g) = c(B + 1);
+      model.noise_yaw_rate(k, g) = c(B + 2);
     }
   }
   return model;

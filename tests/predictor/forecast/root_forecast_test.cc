@@ -10,6 +10,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -215,6 +216,72 @@ TEST(RootForecastTest, VarianceModelRecoversAKnownSpeedDependence) {
               1e-12);
 }
 
+TEST(RootForecastTest, SpeedBinsRecoverANonMonotoneSpeedDependence) {
+  // A person starting or stopping (0.3-0.8 m/s here) is less predictable than one walking
+  // steadily (above 0.8 m/s): forward variance 0.01 / 0.05 / 0.02 in the three bins, which no
+  // a + b s^2 can fit. A fourth bin above 1.45 m/s holds too few windows and is merged.
+  const int H = 6, F = 3;
+  const RootForecaster zero(ZeroRootModel(H, F));
+  RootWindowSet windows;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, 1.46);
+  const std::array<double, 3> var = {0.01, 0.05, 0.02};
+  for (int n = 0; n < 30000; ++n) {
+    const double s = uniform(rng);
+    const int bin = s < 0.3 ? 0 : s < 0.8 ? 1 : 2;
+    Eigen::Matrix3Xd path = Eigen::Matrix3Xd::Zero(3, H + F);
+    for (int i = 0; i < H; ++i) path(0, i) = -s * (H - 1 - i) * 0.04;
+    for (int k = 0; k < F; ++k) {
+      path(0, H + k) = std::sqrt(var[bin]) * normal(rng);
+      path(1, H + k) = 0.1 * normal(rng);
+    }
+    windows.paths.push_back(path);
+  }
+  const std::array<double, 3> edges = {0.3, 0.8, 1.45};
+  const RootModel fitted = FitRootNoiseModel(zero, windows, edges, 500);
+  ASSERT_TRUE(fitted.IsValid(nullptr));
+  EXPECT_EQ(fitted.noise_bin_edges, (std::vector<double>{0.3, 0.8}));
+  ASSERT_EQ(fitted.noise_bin_a.size(), 2u);
+  const RootForecaster model(fitted);
+  for (int k = 0; k < F; ++k) {
+    EXPECT_NEAR(fitted.noise_a(k, 0), var[0], 0.1 * var[0]) << k;
+    EXPECT_NEAR(fitted.noise_a(k, 0) + fitted.noise_bin_a[0](k, 0), var[1], 0.1 * var[1]) << k;
+    EXPECT_NEAR(fitted.noise_a(k, 0) + fitted.noise_bin_a[1](k, 0), var[2], 0.1 * var[2]) << k;
+    EXPECT_LT(fitted.noise_speed(k, 0), 0.003) << k;
+    // The lateral spread does not depend on the speed.
+    EXPECT_NEAR(fitted.noise_a(k, 1), 0.01, 0.001) << k;
+    EXPECT_LT(fitted.noise_bin_a[0](k, 1), 0.001) << k;
+  }
+  // An edge belongs to the bin above; the forecast takes the intercept of its window's bin.
+  EXPECT_EQ(fitted.NoiseIntercept(0.8), fitted.noise_a + fitted.noise_bin_a[1]);
+  EXPECT_EQ(fitted.NoiseIntercept(0.79), fitted.noise_a + fitted.noise_bin_a[0]);
+  EXPECT_EQ(fitted.NoiseIntercept(0.0), fitted.noise_a);
+  for (const double s : {0.1, 0.4, 0.6, 0.9, 1.2}) {
+    Eigen::Matrix3Xd past = Eigen::Matrix3Xd::Zero(3, H);
+    for (int i = 0; i < H; ++i) past(0, i) = -s * (H - 1 - i) * 0.04;
+    const Forecast f = model.CalcForecastFromPath(past);
+    const int bin = s < 0.3 ? 0 : s < 0.8 ? 1 : 2;
+    const double intercept =
+        fitted.noise_a(1, 0) + (bin > 0 ? fitted.noise_bin_a[bin - 1](1, 0) : 0.0);
+    EXPECT_NEAR(f.noise_var(1, 0), intercept + fitted.noise_speed(1, 0) * s * s, 1e-9) << s;
+  }
+  // What IsValid names.
+  RootModel bad = fitted;
+  bad.noise_bin_edges = {0.8, 0.3};
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("speed bins"));
+  bad = fitted;
+  bad.noise_bin_a.pop_back();
+  EXPECT_FALSE(bad.IsValid(&error));
+  bad = fitted;
+  bad.noise_bin_a[0](0, 0) = -1.0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THROW(FitRootNoiseModel(zero, windows, std::array<double, 2>{0.8, 0.3}),
+               std::invalid_argument);
+}
+
 TEST(RootForecastTest, TrainedOnASliceBeatsConstantVelocityOnHeldOutWalking) {
   LoadOptions load;
   load.downsample_to_25hz = false;
@@ -270,6 +337,10 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   root.noise_a = Eigen::MatrixXd::Constant(50, 3, 0.01);
   root.noise_speed = Eigen::MatrixXd::Constant(50, 3, 0.02);
   root.noise_yaw_rate = Eigen::MatrixXd::Constant(50, 3, 0.03);
+  root.noise_bin_edges = {0.2, 0.5};
+  root.noise_bin_a = {Eigen::MatrixXd::Constant(50, 3, 0.04),
+                      Eigen::MatrixXd::Constant(50, 3, 0.005)};
+  ASSERT_TRUE(root.IsValid(nullptr));
   model.root = root;
   model.calibration.feature_scale.assign(50, 0.5);
   model.calibration.position_scale.assign(50, 1.25);
@@ -290,6 +361,11 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   EXPECT_EQ(back.root->num_past_poses, 7);
   EXPECT_EQ(back.root->input_scale, root.input_scale);
   EXPECT_EQ(back.root->noise_speed, root.noise_speed);
+  EXPECT_EQ(back.root->noise_bin_edges, root.noise_bin_edges);
+  ASSERT_EQ(back.root->noise_bin_a.size(), 2u);
+  EXPECT_EQ(back.root->noise_bin_a[0], root.noise_bin_a[0]);
+  EXPECT_EQ(back.root->noise_bin_a[1], root.noise_bin_a[1]);
+  EXPECT_EQ(back.root->NoiseIntercept(0.3)(4, 1), 0.01 + 0.04);
   EXPECT_EQ(back.calibration.feature_scale, model.calibration.feature_scale);
   EXPECT_EQ(back.calibration.position_scale, model.calibration.position_scale);
   EXPECT_EQ(back.calibration.fitted_on, "a test");

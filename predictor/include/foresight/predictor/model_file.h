@@ -26,9 +26,10 @@
 
 namespace foresight {
 
-/// Version 3: the calibration may carry a scale mixture (ScaleMixture). Version 2 files (no
-/// mixture) and version 1 files (body model only, no calibration) still load.
-inline constexpr std::uint32_t kModelFormatVersion = 3;
+/// Version 4: the root's variance model may carry speed bins (RootModel::noise_bin_edges).
+/// Version 3 files (no bins), version 2 (no scale mixture) and version 1 (body model only, no
+/// calibration) still load.
+inline constexpr std::uint32_t kModelFormatVersion = 4;
 inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Where a model came from: enough to reproduce it and to say in every report what it saw.
@@ -55,6 +56,15 @@ struct RootModel {
   Eigen::Vector3d output_scale = Eigen::Vector3d::Ones();  ///< per component [m, m, rad]
   /// (F x 3) variance model per step and component (units², per s² and per (rad/s)²).
   Eigen::MatrixXd noise_a, noise_speed, noise_yaw_rate;
+  /// Speed bins of the variance model's intercept (version 4; empty in older files): with the
+  /// ascending edges [m/s] (B - 1 values), a window whose speed s falls in bin b >= 1 adds
+  /// noise_bin_a[b - 1] (F x 3, >= 0) to noise_a. The root's error is not monotone in the speed:
+  /// a person starting or stopping (0.1-0.35 m/s) is less predictable than one walking steadily
+  /// (0.5-1.1 m/s), which one quadratic in s cannot fit.
+  std::vector<double> noise_bin_edges;
+  std::vector<Eigen::MatrixXd> noise_bin_a;
+  /// The variance model's intercept at speed s (F x 3): noise_a plus its speed bin's term.
+  Eigen::MatrixXd NoiseIntercept(double speed) const;
   int velocity_window = 5;  ///< intervals over which s and w are measured
   /// False with *error naming the field.
   bool IsValid(std::string* error) const;

@@ -9,9 +9,10 @@
 // lateral and yaw, each divided by input_scale(c)), to its F normalised outputs (value /
 // output_scale(c)). The GP's homoscedastic noise cannot tell a standing person from a walking
 // one, so the predictive noise is replaced by a variance model fitted on held-out windows,
-//   var_c,k = latent part (psi psiᵀ)_kk + a_c,k + b_c,k s² + d_c,k w²,
+//   var_c,k = latent part (psi psiᵀ)_kk + a_c,k + e_c,k[bin(s)] + b_c,k s² + d_c,k w²,
 // with s the observed horizontal speed [m/s] and w the yaw rate [rad/s] over the last 0.2 s,
-// coefficients >= 0 (FitRootNoiseModel). MuJoCo-free.
+// e the intercept of s's speed bin (RootModel::noise_bin_edges; 0 in the lowest), coefficients
+// >= 0 (FitRootNoiseModel). MuJoCo-free.
 //
 //   RootForecaster root(model.root.value());
 //   Forecast r = root.CalcForecast(past_X_OH, up);         // 3 groups, F steps
@@ -20,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <span>
@@ -103,10 +105,16 @@ RootWindowSet BuildRootWindows(const MotionSet& motions_50hz, int H, int F, int 
 /// and group (GpTrainingData's series), normalised by the model's scales.
 GpTrainingData ToRootTrainingData(const RootModel& model, const RootWindowSet& windows);
 
+/// The default speed edges of the variance model's bins [m/s]: at rest, shifting, starting or
+/// stopping, slow, walking, fast (the held-out root error per bin is not monotone in the speed).
+inline constexpr std::array<double, 6> kRootNoiseSpeedEdges = {0.1, 0.2, 0.35, 0.5, 0.8, 1.1};
+
 struct RootTrainOptions {
   TrainOptions train;  ///< the body's defaults; validation_nll and progress set inside
   int num_latents = 3;
   int num_inducing = 25;
+  /// Speed bins of the variance model (FitRootNoiseModel); empty: one intercept.
+  std::vector<double> noise_speed_edges{kRootNoiseSpeedEdges.begin(), kRootNoiseSpeedEdges.end()};
   bool quiet = true;
 };
 
@@ -127,6 +135,10 @@ RootTrainResult TrainRootModel(const RootTrainOptions& options, const RootWindow
 /// Fits a, b, d >= 0 of the variance model per step and component by iteratively reweighted
 /// least squares on the squared residuals of windows (Gaussian likelihood of the residuals);
 /// writes them into forecaster's model copy and returns the model.
-RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSet& windows);
+/// With speed_edges, the intercept has a term per speed bin (RootModel::noise_bin_edges); a bin
+/// with fewer than min_windows_per_bin windows is merged into its neighbour.
+/// @throws std::invalid_argument if fewer than 3 windows or the edges are not ascending
+RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSet& windows,
+                            std::span<const double> speed_edges = {}, int min_windows_per_bin = 30);
 
 }  // namespace foresight
