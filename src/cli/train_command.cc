@@ -14,6 +14,7 @@
 #include <cstring>
 #include <memory>
 #include <set>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -69,8 +70,8 @@ struct TrainCommandOptions {
   bool no_calibration = false;
   bool no_scale_mixture = false;
   int activity_bins = 3;
-  std::string calibrate_on;
-  std::string calibration_body;
+  std::vector<std::string> calibrate_on;
+  std::vector<std::string> calibration_body;
   std::string body_from;
   int root_epochs = 20;
   bool no_root_speed_bins = false;
@@ -214,9 +215,8 @@ PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, T
 // Fits the calibration of `fit` (a model, or its counterpart trained without the windows'
 // subject) on windows and stores it in *model, with the joints and the sphere multiplier of the
 // simulation's regions.
-void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
-                    const CalibrationWindows& windows, bool widen_only,
-                    const std::string& fitted_on, PredictorModel* model) {
+void FitCalibration(const TrainCommandOptions& o, std::span<const CalibrationFold> folds,
+                    bool widen_only, const std::string& fitted_on, PredictorModel* model) {
   CalibrationOptions options;
   options.joints = sim::PartJoints();
   options.seed = o.train.seed;
@@ -224,7 +224,9 @@ void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
   options.widen_only = widen_only;
   options.scale_mixture = !o.no_scale_mixture;
   const auto start = std::chrono::steady_clock::now();
-  model->calibration = FitModelCalibration(fit, windows, options);
+  model->calibration = FitModelCalibration(folds, options);
+  std::size_t num_windows = 0;
+  for (const CalibrationFold& fold : folds) num_windows += fold.windows->size();
   model->calibration.fitted_on = fitted_on;
   if (o.quiet) return;
   const auto& c = model->calibration;
@@ -232,8 +234,7 @@ void FitCalibration(const TrainCommandOptions& o, const PredictorModel& fit,
   std::printf(
       "train: calibrated on %zu windows in %.1f s: feature sd x %.2f / %.2f / %.2f, position sd "
       "x %.2f / %.2f / %.2f at steps 1 / %d / %d\n",
-      windows.size(),
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+      num_windows, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
       c.feature_scale[0], c.feature_scale[F / 2 - 1], c.feature_scale[F - 1], c.position_scale[0],
       c.position_scale[F / 2 - 1], c.position_scale[F - 1], F / 2, F);
   for (const std::string& line : DescribeCalibrationDetails(c)) {
@@ -254,7 +255,8 @@ void CalibrateOnTails(const TrainCommandOptions& o, const MotionSet& set,
     if (!o.quiet) std::printf("train: no held-out windows to calibrate on; not calibrated\n");
     return;
   }
-  FitCalibration(o, *model, windows, true,
+  const CalibrationFold fold{model, &windows};
+  FitCalibration(o, std::span<const CalibrationFold>(&fold, 1), true,
                  std::to_string(windows.size()) + " windows of the held-out last " +
                      std::to_string(static_cast<int>(100 * request.val_fraction)) +
                      " % of the training sequences, every 5th frame; the 17 joints of the body "
@@ -262,59 +264,97 @@ void CalibrateOnTails(const TrainCommandOptions& o, const MotionSet& set,
                  model);
 }
 
-// Split-conformal calibration across people: the factors of a body (and root) trained without
-// one training subject, measured on that subject's sequences, stand in for the model's on a
-// person it has not seen. Both sides of 1 are kept: the windows are as new to that body as the
-// test subjects are to the model.
-void CalibrateOnHeldOutSubject(const TrainCommandOptions& o, const GpConfig& config,
-                               const TrainOptions& train, const std::filesystem::path& root,
-                               const TrainingDataRequest& request, const WindowOptions& window,
-                               PredictorModel* model) {
+// Cross-conformal calibration across people: for each subject of --calibrate-on, a body (and
+// root) trained without that subject forecasts that subject's sequences; the factors fitted on
+// all of them pooled stand in for the model's on a person it has not seen. Both sides of 1 are
+// kept: the windows are as new to their bodies as the test subjects are to the model.
+void CalibrateOnHeldOutSubjects(const TrainCommandOptions& o, const GpConfig& config,
+                                const TrainOptions& train, const std::filesystem::path& root,
+                                const TrainingDataRequest& request, const WindowOptions& window,
+                                PredictorModel* model) {
   const std::vector<std::string>& subjects = model->provenance.training_subjects;
-  if (std::find(subjects.begin(), subjects.end(), o.calibrate_on) == subjects.end()) {
-    throw InputError("--calibrate-on " + o.calibrate_on + " is not one of the training subjects (" +
-                     JoinStrings(subjects) + ")");
-  }
-  std::vector<std::string> others;
-  for (const std::string& s : subjects) {
-    if (s != o.calibrate_on) others.push_back(s);
-  }
-  PredictorModel held;
-  if (!o.calibration_body.empty()) {
-    held = LoadPredictorModel(o.calibration_body);
-    if (held.provenance.training_subjects != others) {
-      throw InputError(o.calibration_body, 0,
-                       "was trained on " + JoinStrings(held.provenance.training_subjects) +
-                           "; --calibrate-on " + o.calibrate_on + " needs a body trained on " +
-                           JoinStrings(others));
+  auto without = [&](const std::string& subject) {
+    std::vector<std::string> others;
+    for (const std::string& s : subjects) {
+      if (s != subject) others.push_back(s);
     }
-    if (!o.quiet) std::printf("train: calibration body from %s\n", o.calibration_body.c_str());
-  } else {
-    if (!o.quiet) {
-      std::printf("train: calibration body: the same model without %s (%s)\n",
-                  o.calibrate_on.c_str(), JoinStrings(others).c_str());
-      std::fflush(stdout);
+    return others;
+  };
+  // Everything checked before anything is trained.
+  for (const std::string& subject : o.calibrate_on) {
+    if (std::find(subjects.begin(), subjects.end(), subject) == subjects.end()) {
+      throw InputError("--calibrate-on " + subject + " is not one of the training subjects (" +
+                       JoinStrings(subjects) + ")");
     }
-    TrainingDataRequest without = request;
-    without.subjects = others;
-    held = TrainBody(o, config, train, root, without, window);
+    if (std::count(o.calibrate_on.begin(), o.calibrate_on.end(), subject) > 1) {
+      throw InputError("--calibrate-on names " + subject + " twice");
+    }
   }
-  if (model->root.has_value() && !held.root.has_value()) {
-    TrainRoot(o, Load50HzTrainingSet(root, request, others), request, window, &held);
+  std::vector<PredictorModel> bodies;
+  std::vector<int> body_of(o.calibrate_on.size(), -1);  // index into bodies, per subject
+  for (std::size_t b = 0; b < o.calibration_body.size(); ++b) {
+    bodies.push_back(LoadPredictorModel(o.calibration_body[b]));
+    bool matched = false;
+    for (std::size_t i = 0; i < o.calibrate_on.size(); ++i) {
+      if (bodies[b].provenance.training_subjects == without(o.calibrate_on[i])) {
+        body_of[i] = static_cast<int>(b);
+        matched = true;
+      }
+    }
+    if (!matched) {
+      throw InputError(o.calibration_body[b], 0,
+                       "was trained on " + JoinStrings(bodies[b].provenance.training_subjects) +
+                           ", which is not the training subjects (" + JoinStrings(subjects) +
+                           ") less one subject of --calibrate-on " +
+                           JoinStrings(o.calibrate_on, ","));
+    }
   }
-  if (!model->root.has_value()) held.root.reset();
-  const CalibrationWindows windows =
-      BuildCalibrationWindows(Load50HzTrainingSet(root, request, {o.calibrate_on}),
-                              window.num_input_frames, window.num_output_frames, 0.0, 5);
-  if (windows.size() == 0) {
-    throw InputError("--calibrate-on " + o.calibrate_on + ": no windows in its sequences");
+  std::vector<PredictorModel> held(o.calibrate_on.size());
+  std::vector<CalibrationWindows> windows(o.calibrate_on.size());
+  std::vector<std::string> descriptions;
+  for (std::size_t i = 0; i < o.calibrate_on.size(); ++i) {
+    const std::string& subject = o.calibrate_on[i];
+    const std::vector<std::string> others = without(subject);
+    // The body trained without this subject: one of --calibration-body, else trained here.
+    const int found = body_of[i];
+    if (found >= 0) {
+      held[i] = bodies[found];
+      if (!o.quiet) {
+        std::printf("train: calibration body without %s from %s\n", subject.c_str(),
+                    o.calibration_body[found].c_str());
+      }
+    } else {
+      if (!o.quiet) {
+        std::printf("train: calibration body: the same model without %s (%s)\n", subject.c_str(),
+                    JoinStrings(others).c_str());
+        std::fflush(stdout);
+      }
+      TrainingDataRequest without = request;
+      without.subjects = others;
+      held[i] = TrainBody(o, config, train, root, without, window);
+    }
+    if (model->root.has_value() && !held[i].root.has_value()) {
+      TrainRoot(o, Load50HzTrainingSet(root, request, others), request, window, &held[i]);
+    }
+    if (!model->root.has_value()) held[i].root.reset();
+    windows[i] = BuildCalibrationWindows(Load50HzTrainingSet(root, request, {subject}),
+                                         window.num_input_frames, window.num_output_frames, 0.0, 5);
+    if (windows[i].size() == 0) {
+      throw InputError("--calibrate-on " + subject + ": no windows in its sequences");
+    }
+    descriptions.push_back(std::to_string(windows[i].size()) + " windows of " + subject);
   }
-  FitCalibration(o, held, windows, false,
-                 std::to_string(windows.size()) + " windows of " + o.calibrate_on +
-                     " (every 5th frame), forecast by a body and root trained without " +
-                     o.calibrate_on + " (" + JoinStrings(others) +
-                     "); the 17 joints of the body parts",
-                 model);
+  std::vector<CalibrationFold> folds;
+  for (std::size_t i = 0; i < held.size(); ++i) folds.push_back({&held[i], &windows[i]});
+  const std::string fitted_on =
+      o.calibrate_on.size() == 1
+          ? descriptions[0] + " (every 5th frame), forecast by a body and root trained without " +
+                o.calibrate_on[0] + " (" + JoinStrings(without(o.calibrate_on[0])) +
+                "); the 17 joints of the body parts"
+          : JoinStrings(descriptions, ", ") +
+                " (every 5th frame), each forecast by a body and root trained without that "
+                "subject; the 17 joints of the body parts";
+  FitCalibration(o, folds, false, fitted_on, model);
 }
 
 void RunTrainCommand(const TrainCommandOptions& o) {
@@ -379,7 +419,7 @@ void RunTrainCommand(const TrainCommandOptions& o) {
     if (!o.no_calibration && o.calibrate_on.empty()) CalibrateOnTails(o, set, request, &model);
   }
   if (!o.no_calibration && !o.calibrate_on.empty()) {
-    CalibrateOnHeldOutSubject(o, config, train, root, request, window, &model);
+    CalibrateOnHeldOutSubjects(o, config, train, root, request, window, &model);
   }
   SavePredictorModel(model, o.out);
   const double seconds =
@@ -455,13 +495,18 @@ void SetupTrainCommand(CLI::App& app) {
                 "Calibrate the samples as one Gaussian per step, without the two-scale mixture "
                 "that fits their 50, 80 and 95 % intervals at once");
   cmd->add_option("--calibrate-on", o->calibrate_on,
-                  "Fit the calibration on this training subject's sequences, forecast by a body "
-                  "and root trained without it (trained here unless --calibration-body is "
-                  "given); default: the held-out tails of every training sequence, widen only")
-      ->option_text("SUBJECT");
+                  "Fit the calibration on these training subjects' sequences (comma-separated), "
+                  "each forecast by a body and root trained without it (trained here unless a "
+                  "--calibration-body is), the factors fitted on them all pooled "
+                  "(cross-conformal); default: the held-out tails of every training sequence, "
+                  "widen only")
+      ->delimiter(',')
+      ->option_text("SUBJECT[,SUBJECT...]");
   cmd->add_option("--calibration-body", o->calibration_body,
-                  "With --calibrate-on: take the body trained without that subject from this "
-                  "model file");
+                  "With --calibrate-on: bodies trained without one of its subjects (each file "
+                  "matched by its training subjects), comma-separated or repeated")
+      ->delimiter(',')
+      ->check(CLI::ExistingFile);
   cmd->add_option("--activity-bins", o->activity_bins,
                   "Fit the position calibration per bin of observed body activity (RMS joint "
                   "speed over the input window), split at its quantiles; 1 = one factor per step")

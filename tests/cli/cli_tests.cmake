@@ -225,6 +225,16 @@ foresight_cli_test(cli_predict_not_a_model RC 2
 foresight_cli_test(cli_train_unknown_action RC 2
   CMD train --actions walkin --out ${_scratch}/never.fsgp
   EXPECT "error: unknown action 'walkin'")
+# Cross-conformal calibration: every body given must leave out one subject of --calibrate-on,
+# checked before anything is trained.
+foresight_cli_test(cli_train_calibration_body_mismatch RC 2
+  CMD train --protocol p1 --body-from ${_default_model} --no-root --calibrate-on S5,S6
+      --calibration-body ${CMAKE_SOURCE_DIR}/models/p1_6d_paper.fsgp --out ${_scratch}/never.fsgp
+  EXPECT "error: .*p1_6d_paper.fsgp: was trained on S1 S5 S6 S7 S8, which is not the training subjects \\(S1 S5 S6 S7 S8\\) less one subject of --calibrate-on S5,S6")
+foresight_cli_test(cli_train_calibrate_on_twice RC 2
+  CMD train --protocol p1 --body-from ${_default_model} --no-root --calibrate-on S5,S5
+      --out ${_scratch}/never.fsgp
+  EXPECT "error: --calibrate-on names S5 twice")
 foresight_cli_test(cli_train_slice RC 0
   CMD train --subjects S1 --actions walking --epochs 1 --minibatch 1024 --inducing 8
       --val-from none --out ${_scratch}/slice.fsgp

@@ -247,19 +247,70 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
 
 }  // namespace
 
+namespace {
+
+/// Appends every ratio of `from` to `to` (windows in fold order).
+void AppendRatios(CalibrationRatios&& from, CalibrationRatios* to) {
+  auto append = [](std::vector<std::vector<double>>& src, std::vector<std::vector<double>>* dst) {
+    if (dst->empty()) dst->resize(src.size());
+    FORESIGHT_THROW_UNLESS(dst->size() == src.size(), "calibration folds of different horizons");
+    for (std::size_t k = 0; k < src.size(); ++k) {
+      (*dst)[k].insert((*dst)[k].end(), src[k].begin(), src[k].end());
+    }
+  };
+  append(from.feature, &to->feature);
+  append(from.position, &to->position);
+  append(from.position_frozen, &to->position_frozen);
+  append(from.coordinate, &to->coordinate);
+  to->activity.insert(to->activity.end(), from.activity.begin(), from.activity.end());
+  to->num_joints = from.num_joints;
+}
+
+CalibrationRatios CalcPooledRatios(std::span<const PredictorModel> models,
+                                   std::span<const CalibrationFold> folds,
+                                   const CalibrationOptions& options, bool positions) {
+  CalibrationRatios pooled;
+  for (std::size_t i = 0; i < folds.size(); ++i) {
+    AppendRatios(CalcRatios(models[i], *folds[i].windows, options, positions), &pooled);
+  }
+  return pooled;
+}
+
+}  // namespace
+
 ModelCalibration FitModelCalibration(const PredictorModel& model, const CalibrationWindows& windows,
                                      const CalibrationOptions& options) {
-  PredictorModel m = model;
-  m.calibration = {};
-  const int F = m.window.num_output_frames;
+  const CalibrationFold fold{&model, &windows};
+  return FitModelCalibration(std::span<const CalibrationFold>(&fold, 1), options);
+}
+
+ModelCalibration FitModelCalibration(std::span<const CalibrationFold> folds,
+                                     const CalibrationOptions& options) {
+  FORESIGHT_THROW_UNLESS(!folds.empty(), "no calibration folds");
+  std::vector<PredictorModel> models;
+  std::size_t num_windows = 0;
+  for (const CalibrationFold& fold : folds) {
+    FORESIGHT_THROW_UNLESS(fold.model != nullptr && fold.windows != nullptr,
+                           "a calibration fold without its model or windows");
+    FORESIGHT_THROW_UNLESS(
+        fold.model->window.num_input_frames == folds[0].model->window.num_input_frames &&
+            fold.model->window.num_output_frames == folds[0].model->window.num_output_frames,
+        "calibration folds' models have different window sizes");
+    models.push_back(*fold.model);
+    models.back().calibration = {};
+    num_windows += fold.windows->size();
+  }
+  const int F = models[0].window.num_output_frames;
   ModelCalibration out;
   // Features first; the positions are then calibrated on the calibrated features.
-  CalibrationRatios r = CalcRatios(m, windows, options, false);
+  CalibrationRatios r = CalcPooledRatios(models, folds, options, false);
   const double q = NormalQuantile(options.coverage);
   for (int k = 0; k < F; ++k)
     out.feature_scale.push_back(Quantile(&r.feature[k], options.coverage) / q);
-  m.calibration.feature_scale = out.feature_scale;
-  r = CalcRatios(m, windows, options, true);
+  for (PredictorModel& m : models) m.calibration.feature_scale = out.feature_scale;
+  r = CalcPooledRatios(models, folds, options, true);
+  // The bins' edges, for ActivityBin.
+  ModelCalibration binning;
   FORESIGHT_THROW_UNLESS(options.activity_bins >= 1, "activity_bins must be >= 1");
   if (options.activity_bins > 1) {
     std::vector<double> a = r.activity;
@@ -269,14 +320,14 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
       if (out.activity_edges.empty() || edge > out.activity_edges.back())
         out.activity_edges.push_back(edge);
     }
-    m.calibration.activity_edges = out.activity_edges;
-    m.calibration.activity_position_scale.assign(out.activity_edges.size() + 1, {});
+    binning.activity_edges = out.activity_edges;
+    binning.activity_position_scale.assign(out.activity_edges.size() + 1, {});
     out.activity_position_scale.resize(out.activity_edges.size() + 1);
     const int J = r.num_joints;
     for (int k = 0; k < F; ++k) {
       std::vector<std::vector<double>> by_bin(out.activity_edges.size() + 1);
       for (std::size_t w = 0; w < r.activity.size(); ++w) {
-        auto& bin = by_bin[m.calibration.ActivityBin(r.activity[w])];
+        auto& bin = by_bin[binning.ActivityBin(r.activity[w])];
         bin.insert(bin.end(), r.position[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
                    r.position[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
       }
@@ -287,7 +338,7 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
       if (!options.frozen_root) continue;
       for (auto& bin : by_bin) bin.clear();
       for (std::size_t w = 0; w < r.activity.size(); ++w) {
-        auto& bin = by_bin[m.calibration.ActivityBin(r.activity[w])];
+        auto& bin = by_bin[binning.ActivityBin(r.activity[w])];
         bin.insert(bin.end(), r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
                    r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
       }
@@ -317,7 +368,7 @@ ModelCalibration FitModelCalibration(const PredictorModel& model, const Calibrat
       out.scale_mixture.wide.push_back(s.wide);
     }
   }
-  out.fitted_on = std::to_string(windows.size()) + " held-out windows";
+  out.fitted_on = std::to_string(num_windows) + " held-out windows";
   return out;
 }
 

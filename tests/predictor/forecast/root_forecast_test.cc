@@ -546,6 +546,66 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
 // The scale mixture: the samples' central 50 and 80 % intervals of the kept joints' coordinates
 // cover their share of the fitting windows' truth, through the samplers and FK, which the fit
 // only linearised. (Not under the sanitizers: 200 samples of 50 steps per window.)
+TEST(CalibrationTest, CrossConformalFoldsPoolEachWindowAgainstItsOwnModel) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  const std::vector<std::string> subjects = {"S1"};
+  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
+  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  const CalibrationWindows all = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
+  ASSERT_GT(all.size(), 20u);
+  CalibrationWindows a, b;
+  for (std::size_t w = 0; w < all.size(); ++w) {
+    CalibrationWindows& half = w < all.size() / 2 ? a : b;
+    half.values.push_back(all.values[w]);
+    half.X_AH.push_back(all.X_AH[w]);
+  }
+  const auto models = testing::TestDataDir().parent_path().parent_path() / "models";
+  const PredictorModel paper = LoadPredictorModel(models / "p1_6d_paper.fsgp");
+  const PredictorModel learned = LoadPredictorModel(models / "p1_6d.fsgp");  // with its root
+  CalibrationOptions options;
+  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  options.widen_only = false;
+  options.activity_bins = 2;
+  // Two folds of one model are the single fit on their windows together.
+  const ModelCalibration single = FitModelCalibration(paper, all, options);
+  const std::array<CalibrationFold, 2> same = {CalibrationFold{&paper, &a},
+                                               CalibrationFold{&paper, &b}};
+  const ModelCalibration pooled = FitModelCalibration(same, options);
+  EXPECT_EQ(pooled.feature_scale, single.feature_scale);
+  EXPECT_EQ(pooled.position_scale, single.position_scale);
+  EXPECT_EQ(pooled.activity_edges, single.activity_edges);
+  EXPECT_EQ(pooled.activity_position_scale, single.activity_position_scale);
+  EXPECT_EQ(pooled.frozen_position_scale, single.frozen_position_scale);
+  EXPECT_EQ(pooled.scale_mixture.wide, single.scale_mixture.wide);
+  // Folds of two models: each window against its own fold's model, so that the one set of
+  // factors covers 95 % of the two folds' joints together (and neither fold's alone).
+  options.activity_bins = 1;
+  options.scale_mixture = false;
+  const std::array<CalibrationFold, 2> mixed = {CalibrationFold{&paper, &a},
+                                                CalibrationFold{&learned, &b}};
+  const ModelCalibration both = FitModelCalibration(mixed, options);
+  PredictorModel paper_cal = paper, learned_cal = learned;
+  paper_cal.calibration = both;
+  learned_cal.calibration = both;
+  const CalibrationCoverage cov_a = CalcCalibrationCoverage(paper_cal, a, options);
+  const CalibrationCoverage cov_b = CalcCalibrationCoverage(learned_cal, b, options);
+  const double na = static_cast<double>(a.size()), nb = static_cast<double>(b.size());
+  for (int k : {0, 9, 24, 49}) {
+    EXPECT_NEAR((na * cov_a.position[k] + nb * cov_b.position[k]) / (na + nb), 0.95, 0.01) << k;
+    EXPECT_NEAR((na * cov_a.feature[k] + nb * cov_b.feature[k]) / (na + nb), 0.95, 0.005) << k;
+  }
+  EXPECT_NE(both.position_scale, FitModelCalibration(paper, a, options).position_scale);
+  // What is refused.
+  EXPECT_THROW(FitModelCalibration(std::span<const CalibrationFold>(), options),
+               std::invalid_argument);
+  PredictorModel other = paper;
+  other.window.num_output_frames = 25;
+  const std::array<CalibrationFold, 2> sizes = {CalibrationFold{&paper, &a},
+                                                CalibrationFold{&other, &b}};
+  EXPECT_THROW(FitModelCalibration(sizes, options), std::invalid_argument);
+}
+
 TEST(CalibrationTest, ScaleMixtureSamplesCoverTheirShareOfTheFittingWindows) {
   LoadOptions load;
   load.downsample_to_25hz = false;

@@ -19,6 +19,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -94,6 +95,20 @@ std::string ActivityBinLabel(const ModelCalibration& calibration, int b);
 /// The factors for model (its own calibration is ignored) from windows.
 /// @throws std::invalid_argument if windows is empty or sizes disagree with the model
 ModelCalibration FitModelCalibration(const PredictorModel& model, const CalibrationWindows& windows,
+                                     const CalibrationOptions& options);
+
+/// One fold of a cross-conformal calibration: windows of one person, forecast by a model that
+/// has not seen them (trained without that person). Both are borrowed.
+struct CalibrationFold {
+  const PredictorModel* model = nullptr;
+  const CalibrationWindows* windows = nullptr;
+};
+
+/// The factors from every fold's ratios pooled: each window is measured against its own fold's
+/// model (its own calibration ignored), and one set of factors fits them all. The folds' models
+/// must share the window sizes.
+/// @throws std::invalid_argument if there is no fold, a fold has no windows or sizes disagree
+ModelCalibration FitModelCalibration(std::span<const CalibrationFold> folds,
                                      const CalibrationOptions& options);
 
 /// Per step k (F values each): the share of held-out feature values inside the model's central
