@@ -69,7 +69,7 @@ struct TrainCommandOptions {
   bool no_root = false;
   bool no_calibration = false;
   bool no_scale_mixture = false;
-  int activity_bins = 3;
+  int activity_bins = 5;
   std::vector<std::string> calibrate_on;
   std::vector<std::string> calibration_body;
   std::string body_from;

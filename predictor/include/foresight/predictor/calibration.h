@@ -60,7 +60,7 @@ struct CalibrationOptions {
   /// many bins, each with its own position factors (ModelCalibration::activity_position_scale);
   /// 1 = no bins. The bins' factors may be below 1: a bin's windows are alike in how much the
   /// person moves, which is what made pooled factors below 1 unsafe.
-  int activity_bins = 3;
+  int activity_bins = 5;
   /// Fit ModelCalibration::scale_mixture on the calibrated positions' coordinates (P1's 16 kept
   /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80
   /// and 95 % intervals cover their share per step (FitScaleMixture); false: Gaussian samples.
