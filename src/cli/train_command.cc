@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <memory>
 #include <set>
 #include <span>
@@ -112,6 +113,23 @@ MotionSet Load50HzTrainingSet(const std::filesystem::path& root, const TrainingD
   LoadOptions load;
   load.downsample_to_25hz = false;
   return LoadMotionsOfActions(root, subjects, request.actions, load);
+}
+
+// The sequences of `set` whose subject is one of `subjects`, in set's order (the order a load of
+// those subjects gives, when they are listed in set's order).
+MotionSet SubjectsOf(const MotionSet& set, const std::vector<std::string>& subjects) {
+  auto kept = [&](const SequenceId& id) {
+    return std::find(subjects.begin(), subjects.end(), id.subject) != subjects.end();
+  };
+  MotionSet out;
+  for (int i = 0; i < set.num_sequences(); ++i) {
+    if (!kept(set.motions[i].id)) continue;
+    out.motions.push_back(set.motions[i]);
+    out.file_num_frames.push_back(set.file_num_frames[i]);
+  }
+  std::copy_if(set.missing.begin(), set.missing.end(), std::back_inserter(out.missing), kept);
+  std::copy_if(set.excluded.begin(), set.excluded.end(), std::back_inserter(out.excluded), kept);
+  return out;
 }
 
 // The learned root forecaster on the same subjects and actions, its windows from the 50 Hz
@@ -268,10 +286,11 @@ void CalibrateOnTails(const TrainCommandOptions& o, const MotionSet& set,
 // root) trained without that subject forecasts that subject's sequences; the factors fitted on
 // all of them pooled stand in for the model's on a person it has not seen. Both sides of 1 are
 // kept: the windows are as new to their bodies as the test subjects are to the model.
+// `set` is the training subjects' 50 Hz sequences (Load50HzTrainingSet), read once for every fold.
 void CalibrateOnHeldOutSubjects(const TrainCommandOptions& o, const GpConfig& config,
                                 const TrainOptions& train, const std::filesystem::path& root,
                                 const TrainingDataRequest& request, const WindowOptions& window,
-                                PredictorModel* model) {
+                                const MotionSet& set, PredictorModel* model) {
   const std::vector<std::string>& subjects = model->provenance.training_subjects;
   auto without = [&](const std::string& subject) {
     std::vector<std::string> others;
@@ -318,7 +337,7 @@ void CalibrateOnHeldOutSubjects(const TrainCommandOptions& o, const GpConfig& co
     // The body trained without this subject: one of --calibration-body, else trained here.
     const int found = body_of[i];
     if (found >= 0) {
-      held[i] = bodies[found];
+      held[i] = std::move(bodies[found]);
       if (!o.quiet) {
         std::printf("train: calibration body without %s from %s\n", subject.c_str(),
                     o.calibration_body[found].c_str());
@@ -334,11 +353,11 @@ void CalibrateOnHeldOutSubjects(const TrainCommandOptions& o, const GpConfig& co
       held[i] = TrainBody(o, config, train, root, without, window);
     }
     if (model->root.has_value() && !held[i].root.has_value()) {
-      TrainRoot(o, Load50HzTrainingSet(root, request, others), request, window, &held[i]);
+      TrainRoot(o, SubjectsOf(set, others), request, window, &held[i]);
     }
     if (!model->root.has_value()) held[i].root.reset();
-    windows[i] = BuildCalibrationWindows(Load50HzTrainingSet(root, request, {subject}),
-                                         window.num_input_frames, window.num_output_frames, 0.0, 5);
+    windows[i] = BuildCalibrationWindows(SubjectsOf(set, {subject}), window.num_input_frames,
+                                         window.num_output_frames, 0.0, 5);
     if (windows[i].size() == 0) {
       throw InputError("--calibrate-on " + subject + ": no windows in its sequences");
     }
@@ -417,9 +436,9 @@ void RunTrainCommand(const TrainCommandOptions& o) {
     const MotionSet set = Load50HzTrainingSet(root, request, model.provenance.training_subjects);
     if (!o.no_root) TrainRoot(o, set, request, window, &model);
     if (!o.no_calibration && o.calibrate_on.empty()) CalibrateOnTails(o, set, request, &model);
-  }
-  if (!o.no_calibration && !o.calibrate_on.empty()) {
-    CalibrateOnHeldOutSubjects(o, config, train, root, request, window, &model);
+    if (!o.no_calibration && !o.calibrate_on.empty()) {
+      CalibrateOnHeldOutSubjects(o, config, train, root, request, window, set, &model);
+    }
   }
   SavePredictorModel(model, o.out);
   const double seconds =

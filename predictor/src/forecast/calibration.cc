@@ -245,10 +245,6 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
   return out;
 }
 
-}  // namespace
-
-namespace {
-
 /// Appends every ratio of `from` to `to` (windows in fold order).
 void AppendRatios(CalibrationRatios&& from, CalibrationRatios* to) {
   auto append = [](std::vector<std::vector<double>>& src, std::vector<std::vector<double>>* dst) {

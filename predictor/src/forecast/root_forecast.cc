@@ -371,8 +371,8 @@ RootModel FitRootNoiseModel(const RootForecaster& forecaster, const RootWindowSe
       }
     }
   }
-  const int B = static_cast<int>(edges.size());
-  // Columns: 1, the indicators of bins 1..B-1, s², w².
+  const int B = static_cast<int>(edges.size());  // bins 0..B
+  // Columns: 1, the indicators of bins 1..B, s², w².
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, B + 3);
   for (Eigen::Index w = 0; w < n; ++w) {
     const RootInput& in = inputs[static_cast<std::size_t>(w)];
