@@ -7,7 +7,8 @@ methods at 1 s and 2 s), skeletons.png (from DIR/skeleton_strip.json: ground tru
 sampled futures translucent at 0.4 / 1 / 2 s, like the paper's sample figure). P2: mae.png (MAE
 vs horizon, ours against the baselines and the published rows). p1g: p1g.png (root FDE, 95 %
 sphere coverage and mean region radius against the horizon per method; all windows and the three
-walking actions pooled). Uses only python3 and Debian's python3-matplotlib.
+walking actions pooled). spheres: spheres.png (the simulation's joint spheres' coverage against the
+horizon, before and after the sphere factors, and per joint group). Uses only python3 and Debian's python3-matplotlib.
 
 Usage: /usr/bin/python3 scripts/plot_eval.py DIR
 """
@@ -154,6 +155,36 @@ def plot_p1g(m, out):
     save(fig, os.path.join(out, "p1g.png"))
 
 
+def plot_spheres(m, out):
+    """spheres.png: the joint spheres' coverage against the horizon, before and after the sphere
+    factors with the root applied and frozen (left), and per joint group, calibrated, frozen root
+    (right); the grey band is the 93-97 % target."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    styles = {"raw": dict(ls="--", alpha=0.8), "calibrated": dict(ls="-")}
+    for scope, color in [("root_applied", "C0"), ("frozen_root", "C3")]:
+        for kind, style in styles.items():
+            v = m[scope][kind]
+            axes[0].plot(times(len(v)), v, color=color,
+                         label=f"{scope.replace('_', ' ')}, "
+                               f"{'no sphere factors' if kind == 'raw' else 'calibrated'}",
+                         **style)
+    for i, (name, g) in enumerate(m["by_joint_group"].items()):
+        v = g["frozen_root"]
+        if all(x is None for x in v):
+            continue  # fixed by the skeleton in the root's frame (the hips): nothing to cover
+        axes[1].plot(times(len(v)), [float("nan") if x is None else x for x in v],
+                     color=f"C{i}", label=name)
+    for ax in axes:
+        ax.axhspan(0.93, 0.97, color="0.88", zorder=0)
+        ax.axhline(0.95, color="k", lw=0.8, ls=":")
+    windows = m["selection"]["num_windows"]
+    label(axes[0], "horizon [s]", "fraction of true joints inside the sphere",
+          f"Joint spheres (2.80 sigma_max), {windows} windows of S9 and S11", fontsize=7)
+    label(axes[1], "horizon [s]", "fraction inside", "Per joint group, calibrated, frozen root",
+          fontsize=7)
+    save(fig, os.path.join(out, "spheres.png"))
+
+
 def plot_p2(m, out):
     fig, ax = plt.subplots(figsize=(6, 4))
     for name in m["method_order"]:
@@ -237,6 +268,8 @@ def main():
         m = json.load(f)
     if m["configuration"]["protocol"] == "p1g":
         plot_p1g(m, out)
+    elif m["configuration"]["protocol"] == "spheres":
+        plot_spheres(m, out)
     elif m["configuration"]["protocol"] == "p1":
         plot_p1(m, out)
         strip = os.path.join(out, "skeleton_strip.json")

@@ -1,12 +1,16 @@
 // `foresight eval`: the evaluation protocols P1 and P2 (evaluation.md 6 and 7) with baselines,
-// and p1g (P1 with the root motion kept, issue 10), written into a folder as metrics.json,
-// report.md and PNG plots (scripts/plot_eval.py).
+// p1g (P1 with the root motion kept, issue 10) and spheres (the simulation's joint spheres per
+// step, eval_spheres.h), written into a folder as metrics.json, report.md and PNG plots
+// (scripts/plot_eval.py).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
 
 #include "commands.h"
+#include "eval_spheres.h"
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/dataset.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/evaluation.h"
@@ -206,9 +210,64 @@ void RunP1gEvalCommand(const EvalCommandOptions& o, const std::string& command_l
   if (!o.no_plots) MakePlots(out);
 }
 
+// --protocol spheres: the test subjects' windows every kSphereStride frames, all actions.
+constexpr int kSphereStride = 5;
+
+void RunSpheresEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
+  const PredictorModel model = LoadPredictorModel(o.model);
+  const auto root = ResolveDataRoot(o.data);
+  if (model.provenance.protocol != "p1") {
+    std::printf("warning: the model was trained for protocol %s; its test subjects may differ\n",
+                model.provenance.protocol.c_str());
+  }
+  const MotionSet test_50hz =
+      LoadMotions(root, TestSubjects(Protocol::kP1), LoadOptions{.downsample_to_25hz = false});
+  CalibrationWindows windows = BuildCalibrationWindows(
+      test_50hz, model.window.num_input_frames, model.window.num_output_frames, 0.0, kSphereStride);
+  std::printf("protocol spheres on %s: %zu windows (every %d frames)",
+              Join(TestSubjects(Protocol::kP1)).c_str(), windows.size(), kSphereStride);
+  if (o.max_windows > 0 && static_cast<std::size_t>(o.max_windows) < windows.size()) {
+    windows.values.resize(o.max_windows);
+    windows.X_AH.resize(o.max_windows);
+    std::printf(" (measuring the first %d)", o.max_windows);
+  }
+  std::printf("\n");
+  PrintMissingAndExcluded(test_50hz);
+  if (windows.size() == 0) throw InputError(root, 0, "no test windows in this copy of the archive");
+  SphereCoverageReport report = MeasureSphereCoverage(model, windows);
+  report.model = o.model;
+  report.data = root.string();
+  report.command = command_line;
+  report.stride = kSphereStride;
+  std::printf("spheres done in %.1f s over %d windows\n", report.wall_seconds, report.num_windows);
+  auto print = [](const char* name, const std::vector<double>& v) {
+    std::printf("  %-34s 40 ms %.3f  0.4 s %.3f  1 s %.3f  2 s %.3f\n", name, v.front(),
+                v[std::min<std::size_t>(9, v.size() - 1)],
+                v[std::min<std::size_t>(24, v.size() - 1)], v.back());
+  };
+  print("root applied, no sphere factors", report.raw.position);
+  print("root applied, calibrated", report.calibrated.position);
+  print("frozen root, no sphere factors", report.raw.position_frozen);
+  print("frozen root, calibrated", report.calibrated.position_frozen);
+  for (const JointGroup& g : SphereJointGroups()) {
+    const std::vector<double> v = report.GroupCoverage(g, true);
+    if (!std::isnan(v.front())) print(("frozen root, calibrated, " + g.name).c_str(), v);
+  }
+  const std::filesystem::path out(o.out);
+  std::filesystem::create_directories(out);
+  WriteFileAtomically(out / "metrics.json", SphereCoverageToJson(report).dump(1));
+  WriteFileAtomically(out / "report.md", SphereCoverageToMarkdown(report));
+  std::printf("wrote %s and %s\n", (out / "metrics.json").c_str(), (out / "report.md").c_str());
+  if (!o.no_plots) MakePlots(out);
+}
+
 void RunEvalCommand(const EvalCommandOptions& o, const std::string& command_line) {
   if (o.protocol == "p1g") {
     RunP1gEvalCommand(o, command_line);
+    return;
+  }
+  if (o.protocol == "spheres") {
+    RunSpheresEvalCommand(o, command_line);
     return;
   }
   const Protocol protocol = StringToProtocol(o.protocol);
@@ -342,8 +401,11 @@ void SetupEvalCommand(CLI::App& app) {
                   "Dataset root (default: $H36M_DIR, else ../shared/data/h3.6m)");
   cmd->add_option("--protocol", o->protocol,
                   "p1 (probabilistic, S9 S11), p1g (P1's windows with the root motion kept: "
-                  "zero velocity, constant-velocity and learned root) or p2 (MAE, S5)")
-      ->check(CLI::IsMember({"p1", "p1g", "p2"}))
+                  "zero velocity, constant-velocity and learned root), p2 (MAE, S5) or spheres "
+                  "(coverage of the simulation's joint spheres per step on S9 S11, before and "
+                  "after the model's sphere factors, root applied and frozen, per activity bin "
+                  "and joint group)")
+      ->check(CLI::IsMember({"p1", "p1g", "p2", "spheres"}))
       ->capture_default_str();
   cmd->add_option("--out", o->out, "Output folder")->required();
   cmd->add_option("--samples", o->samples,

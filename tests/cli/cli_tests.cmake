@@ -250,6 +250,15 @@ foresight_cli_test(cli_eval_p1g_quick RC 0
   EXPECT "protocol p1g on S9, S11: 2137 windows selected \\(evaluating the first 6\\)"
          "methods: zero_velocity constant_velocity" "p1g done in .* over 6 windows"
          "overall \\(6 windows\\)" "wrote .*eval_p1g/metrics.json and .*eval_p1g/report.md")
+# spheres (issue 10): the simulation's joint spheres per step before and after calibration.
+foresight_cli_test(cli_eval_spheres_quick RC 0
+  CMD eval --model ${_default_model} --protocol spheres --max-windows 60 --no-plots
+      --out ${_scratch}/eval_spheres
+  EXPECT "protocol spheres on S9, S11: [0-9]+ windows \\(every 5 frames\\) \\(measuring the first 60\\)"
+         "spheres done in .* over 60 windows"
+         "root applied, no sphere factors +40 ms 0\\.[0-9]+ +0\\.4 s"
+         "frozen root, calibrated, hands +40 ms"
+         "wrote .*eval_spheres/metrics.json and .*eval_spheres/report.md")
 foresight_cli_test(cli_predict_global_json RC 0
   CMD predict --model ${_default_model} --subject S9 --action walking --sub 1 --frame 300
       --stat-samples 50 --global --json

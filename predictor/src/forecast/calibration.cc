@@ -19,8 +19,10 @@
 namespace foresight {
 namespace {
 
-/// The q-quantile of v (linear interpolation between order statistics); v is reordered.
+/// The q-quantile of v's numbers (linear interpolation between order statistics; NaN, a joint
+/// with nothing to cover, is left out); v is reordered and loses its NaNs.
 double Quantile(std::vector<double>* v, double q) {
+  std::erase_if(*v, [](double x) { return std::isnan(x); });
   FORESIGHT_THROW_UNLESS(!v->empty(), "no values for a quantile");
   const double pos = q * static_cast<double>(v->size() - 1);
   const auto lo = static_cast<std::size_t>(std::floor(pos));
@@ -166,6 +168,14 @@ struct CalibrationRatios {
   int num_joints = 0;            ///< position[k] holds num_joints values per window, in order
 };
 
+/// |error| / sigma of a joint's sphere; NaN for a joint without spread, which the skeleton fixes
+/// in the frame measured (the hips and upper legs in the root's own frame): such a joint is
+/// where it was forecast whatever the factor, so counting it would calibrate the other joints
+/// below the level (3 of the simulation's 17 joints: 93.9 % instead of 95 %).
+double Ratio(double error, double sigma) {
+  return sigma > kFixedCoordinateSigma ? error / sigma : std::numeric_limits<double>::quiet_NaN();
+}
+
 CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindows& windows,
                              const CalibrationOptions& options, bool positions) {
   FORESIGHT_THROW_UNLESS(windows.size() > 0, "no calibration windows");
@@ -228,10 +238,10 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
       for (int j : joints) {
         const double e = (p_AJ.col(j) - occ_A.mean_p_HJ[k].col(j)).norm();
         const double sigma = scale * occ_A.sigma_p_HJ[k].col(j).maxCoeff();
-        out.position[k - 1].push_back(e / std::max(sigma, 1e-12));
+        out.position[k - 1].push_back(Ratio(e, sigma));
         const double e_H = (p_HJ.col(j) - occ_H.mean_p_HJ[k].col(j)).norm();
         const double sigma_H = frozen * occ_H.sigma_p_HJ[k].col(j).maxCoeff();
-        out.position_frozen[k - 1].push_back(e_H / std::max(sigma_H, 1e-12));
+        out.position_frozen[k - 1].push_back(Ratio(e_H, sigma_H));
       }
       for (int j : KeptJoints()) {
         for (int c = 0; c < 3; ++c) {
@@ -375,26 +385,50 @@ CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
   const double q = NormalQuantile(options.coverage);
   CalibrationCoverage out;
   for (std::size_t k = 0; k < r.feature.size(); ++k) {
+    // Of the values that are numbers (Ratio).
     auto share = [](const std::vector<double>& v, double limit) {
+      const auto counted =
+          std::count_if(v.begin(), v.end(), [](double x) { return !std::isnan(x); });
       return static_cast<double>(
                  std::count_if(v.begin(), v.end(), [&](double x) { return x <= limit; })) /
-             static_cast<double>(v.size());
+             static_cast<double>(counted);
     };
     out.feature.push_back(share(r.feature[k], q));
     out.position.push_back(share(r.position[k], options.kappa));
     out.position_frozen.push_back(share(r.position_frozen[k], options.kappa));
   }
+  const int J = r.num_joints;
+  const std::size_t W = r.activity.size();
+  out.position_by_joint.assign(J, {});
+  out.position_frozen_by_joint.assign(J, {});
+  for (std::size_t k = 0; k < r.position.size(); ++k) {
+    for (int j = 0; j < J; ++j) {
+      double inside[2] = {0, 0}, counted[2] = {0, 0};
+      for (std::size_t w = 0; w < W; ++w) {
+        const double x[2] = {r.position[k][w * J + j], r.position_frozen[k][w * J + j]};
+        for (int i = 0; i < 2; ++i) {
+          if (std::isnan(x[i])) continue;
+          counted[i] += 1.0;
+          inside[i] += x[i] <= options.kappa ? 1.0 : 0.0;
+        }
+      }
+      // A joint without spread in every window has no coverage (NaN).
+      out.position_by_joint[j].push_back(inside[0] / counted[0]);
+      out.position_frozen_by_joint[j].push_back(inside[1] / counted[1]);
+    }
+  }
   const std::size_t B = model.calibration.activity_position_scale.size();
   if (B == 0) return out;
   out.position_by_activity.assign(B, {});
-  const int J = r.num_joints;
   for (std::size_t k = 0; k < r.position.size(); ++k) {
     std::vector<double> inside(B, 0.0), count(B, 0.0);
     for (std::size_t w = 0; w < r.activity.size(); ++w) {
       const int b = model.calibration.ActivityBin(r.activity[w]);
       if (b < 0) continue;
       for (int j = 0; j < J; ++j) {
-        inside[b] += r.position[k][w * J + j] <= options.kappa ? 1.0 : 0.0;
+        const double x = r.position[k][w * J + j];
+        if (std::isnan(x)) continue;
+        inside[b] += x <= options.kappa ? 1.0 : 0.0;
         count[b] += 1.0;
       }
     }

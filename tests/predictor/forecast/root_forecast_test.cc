@@ -529,6 +529,31 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
     EXPECT_NEAR(after.position[k], 0.95, 0.01) << k;
     EXPECT_NEAR(after.position_frozen[k], 0.95, 0.01) << k;
   }
+  // Per joint: each window counts every joint once, so the joints' mean is the pooled share; the
+  // pooled factor leaves the joints apart (the hips, at the root, against the hands).
+  ASSERT_EQ(after.position_by_joint.size(), options.joints.size());
+  ASSERT_EQ(after.position_frozen_by_joint.size(), options.joints.size());
+  // In the root's own frame the skeleton fixes the hips and the upper legs (joints 0 and 1,
+  // options.joints[0] and [1]): no spread, nothing to cover, so they are not counted, and the
+  // frozen factors bring the joints that move to 95 % (counted, they would leave them at
+  // (0.95 * 10 - 2) / 8 = 0.9375).
+  for (int k : {0, 9, 24, 49}) {
+    EXPECT_TRUE(std::isnan(after.position_frozen_by_joint[0][k])) << k;
+    EXPECT_TRUE(std::isnan(after.position_frozen_by_joint[1][k])) << k;
+    double mean = 0.0, mean_frozen = 0.0, lo = 1.0, hi = 0.0;
+    const double J = static_cast<double>(options.joints.size());
+    for (std::size_t j = 0; j < options.joints.size(); ++j) {
+      ASSERT_EQ(after.position_by_joint[j].size(), 50u);
+      mean += after.position_by_joint[j][k] / J;
+      if (j >= 2) mean_frozen += after.position_frozen_by_joint[j][k] / (J - 2);
+      lo = std::min(lo, after.position_by_joint[j][k]);
+      hi = std::max(hi, after.position_by_joint[j][k]);
+    }
+    EXPECT_NEAR(mean, after.position[k], 1e-12) << k;
+    EXPECT_NEAR(mean_frozen, after.position_frozen[k], 1e-12) << k;
+    EXPECT_NEAR(mean_frozen, 0.95, 0.01) << k;
+    EXPECT_GT(hi - lo, 0.01) << k;
+  }
   // Without the root's uncertainty and error the frozen factors differ from the root-applied ones.
   ASSERT_EQ(model.calibration.frozen_position_scale.size(), 50u);
   EXPECT_NE(model.calibration.frozen_position_scale[9], model.calibration.position_scale[9]);

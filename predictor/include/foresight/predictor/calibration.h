@@ -119,6 +119,11 @@ struct CalibrationCoverage {
   std::vector<double> position_frozen;  ///< the frozen root's spheres (body occupancy alone)
   /// Per activity bin of the model's calibration (B x F), when it has bins.
   std::vector<std::vector<double>> position_by_activity;
+  /// Per counted joint (options.joints, else all 32, in that order; J x F): position and
+  /// position_frozen of that joint alone. Every window counts each joint once, so a joint
+  /// group's coverage is the mean of its joints'. NaN for a joint that the skeleton fixes in the
+  /// frame measured (no spread: the frozen root's hips and upper legs), which no share counts.
+  std::vector<std::vector<double>> position_by_joint, position_frozen_by_joint;
 };
 CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
                                             const CalibrationWindows& windows,
