@@ -139,13 +139,14 @@ void TrainRoot(const TrainCommandOptions& o, const MotionSet& set,
                PredictorModel* model) {
   const int H = window.num_input_frames, F = window.num_output_frames;
   const double cut = 1.0 - request.val_fraction;
-  const RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, cut);
-  const RootWindowSet val = BuildRootWindows(set, H, F, 5, cut, 1.0);
+  RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, cut);
+  RootWindowSet val = BuildRootWindows(set, H, F, 5, cut, 1.0);
+  const std::size_t glitches = DropHeadingGlitches(&train) + DropHeadingGlitches(&val);
   if (!o.quiet) {
     std::printf(
         "train: root: %zu training windows, %zu validation windows (held-out tails, every "
-        "5th frame)\n",
-        train.size(), val.size());
+        "5th frame); %zu with a heading glitch left out\n",
+        train.size(), val.size(), glitches);
     std::fflush(stdout);
   }
   RootTrainOptions ro;

@@ -262,6 +262,25 @@ RootWindowSet BuildRootWindows(const MotionSet& motions_50hz, int H, int F, int 
   return out;
 }
 
+std::size_t DropHeadingGlitches(RootWindowSet* windows, double max_yaw_step) {
+  FORESIGHT_THROW_UNLESS(max_yaw_step > 0.0, "max_yaw_step must be > 0");
+  RootWindowSet kept;
+  for (std::size_t i = 0; i < windows->size(); ++i) {
+    const Eigen::Matrix3Xd& path = windows->paths[i];
+    bool glitch = false;
+    for (Eigen::Index c = 1; c < path.cols() && !glitch; ++c) {
+      glitch = !(std::abs(path(2, c) - path(2, c - 1)) <= max_yaw_step);  // NaN is one too
+    }
+    if (glitch) continue;
+    kept.paths.push_back(std::move(windows->paths[i]));
+    kept.sequence.push_back(windows->sequence[i]);
+    kept.start.push_back(windows->start[i]);
+  }
+  const std::size_t dropped = windows->size() - kept.size();
+  *windows = std::move(kept);
+  return dropped;
+}
+
 GpTrainingData ToRootTrainingData(const RootModel& model, const RootWindowSet& windows) {
   const int H = model.num_past_poses, F = model.params.config().output_size;
   const int D = kNumRootComponents * (H - 1), chunk = D + F;

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -280,6 +281,51 @@ TEST(RootForecastTest, SpeedBinsRecoverANonMonotoneSpeedDependence) {
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_THROW(FitRootNoiseModel(zero, windows, std::array<double, 2>{0.8, 0.3}),
                std::invalid_argument);
+}
+
+// A turn is kept, a jump of the heading (or a NaN) is not, and what is kept stays in order with
+// its sequence and start.
+TEST(RootForecastTest, HeadingGlitchesAreLeftOutOfTheRootWindows) {
+  RootWindowSet w;
+  auto add = [&](double step, int at, double jump, int sequence) {
+    Eigen::Matrix3Xd path = Eigen::Matrix3Xd::Zero(3, 8);
+    for (int c = 1; c < 8; ++c) path(2, c) = path(2, c - 1) + (c == at ? jump : step);
+    w.paths.push_back(path);
+    w.sequence.push_back(sequence);
+    w.start.push_back(10 * sequence);
+  };
+  add(0.25, 3, 0.25, 0);                                            // 6.25 rad/s: a fast turn
+  add(0.01, 3, 1.2, 1);                                             // a jump
+  add(-0.05, 7, -(kMaxRootYawStep + 1e-6), 2);                      // just over, at the end
+  add(0.0, 2, std::numeric_limits<double>::quiet_NaN(), 3);         // no heading
+  add(-(kMaxRootYawStep - 1e-9), 1, -(kMaxRootYawStep - 1e-9), 4);  // just under: kept
+  EXPECT_EQ(DropHeadingGlitches(&w), 3u);
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_EQ(w.sequence, (std::vector<int>{0, 4}));
+  EXPECT_EQ(w.start, (std::vector<int>{0, 40}));
+  EXPECT_NEAR(w.paths[1](2, 7), -7 * kMaxRootYawStep, 1e-8);
+  EXPECT_THROW(DropHeadingGlitches(&w, 0.0), std::invalid_argument);
+
+  // In the archive: S5's second sittingdown has them (the root bends far from upright), its
+  // walking none.
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  const std::vector<std::string> subjects = {"S5"};
+  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
+  std::erase_if(set.motions, [](const Motion& m) {
+    return m.id.subaction != 2 || (m.id.action != "walking" && m.id.action != "sittingdown");
+  });
+  ASSERT_EQ(set.num_sequences(), 2);
+  RootWindowSet windows = BuildRootWindows(set, 12, 50, 5, 0.0, 1.0);
+  const std::size_t before = windows.size();
+  const std::size_t dropped = DropHeadingGlitches(&windows);
+  EXPECT_GT(dropped, 10u);
+  std::size_t walking_before = 0, walking_after = 0;
+  const RootWindowSet all = BuildRootWindows(set, 12, 50, 5, 0.0, 1.0);
+  for (int s : all.sequence) walking_before += set.motions[s].id.action == "walking";
+  for (int s : windows.sequence) walking_after += set.motions[s].id.action == "walking";
+  EXPECT_EQ(walking_after, walking_before);
+  EXPECT_EQ(windows.size() + dropped, before);
 }
 
 TEST(RootForecastTest, TrainedOnASliceBeatsConstantVelocityOnHeldOutWalking) {

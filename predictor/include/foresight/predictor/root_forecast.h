@@ -94,6 +94,18 @@ struct RootWindowSet {
   std::size_t size() const { return paths.size(); }
 };
 
+/// The largest heading change between two 25 Hz poses that is a turn [rad] (7.5 rad/s). The
+/// heading of a root bent far from upright (sitting down, lying: 565 of the 127 640 training
+/// windows, all in sitting and sittingdown) jumps by up to 2.9 rad in one frame; no person turns
+/// that fast.
+inline constexpr double kMaxRootYawStep = 0.3;
+
+/// Removes the windows whose path turns by more than max_yaw_step between two consecutive poses
+/// anywhere (heading glitches, kMaxRootYawStep); returns how many. A glitch is no motion to
+/// forecast: one window in 200 of them gave the root's yaw a 0.09 rad latent spread at 0.12 s
+/// for everyone, standing people included (0.006 at 0.08 s, 0.027 at 0.16 s).
+std::size_t DropHeadingGlitches(RootWindowSet* windows, double max_yaw_step = kMaxRootYawStep);
+
 /// Every window of H + F 25 Hz poses (stride apart) of each 50 Hz motion whose first index is in
 /// [begin_fraction, end_fraction) of the sequence and which ends before end_limit_fraction of it
 /// (windows of the held-out tail start at or after the cut; training windows end before it).
