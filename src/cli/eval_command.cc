@@ -240,10 +240,14 @@ void RunSpheresEvalCommand(const EvalCommandOptions& o, const std::string& comma
   report.command = command_line;
   report.stride = kSphereStride;
   std::printf("spheres done in %.1f s over %d windows\n", report.wall_seconds, report.num_windows);
+  // At 40 ms, 0.4, 1 and 2 s, as far as the model's horizon reaches.
   auto print = [](const char* name, const std::vector<double>& v) {
-    std::printf("  %-34s 40 ms %.3f  0.4 s %.3f  1 s %.3f  2 s %.3f\n", name, v.front(),
-                v[std::min<std::size_t>(9, v.size() - 1)],
-                v[std::min<std::size_t>(24, v.size() - 1)], v.back());
+    std::printf("  %-34s", name);
+    for (const auto& [label, k] :
+         {std::pair{"40 ms", 1}, {"0.4 s", 10}, {"1 s", 25}, {"2 s", 50}}) {
+      if (k <= static_cast<int>(v.size())) std::printf(" %s %.3f ", label, v[k - 1]);
+    }
+    std::printf("\n");
   };
   print("root applied, no sphere factors", report.raw.position);
   print("root applied, calibrated", report.calibrated.position);
