@@ -21,6 +21,9 @@ using Clock = std::chrono::steady_clock;
 // Root poses used for the root's velocity (RootMotionOptions::velocity_window): 0.2 s at 25 Hz.
 constexpr int kRootVelocityWindow = 5;
 constexpr double kHorizons[] = {0.4, 1.0, 2.0};
+// A joint whose sphere is narrower than this has no spread: the skeleton fixes it where the
+// forecast puts it (a frozen root's hips and upper legs) [m].
+constexpr double kFixedJointSigma = 1e-9;
 
 }  // namespace
 
@@ -295,6 +298,7 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
                       update.latency_ms,
                       std::vector<double>(n, kNaN),
                       std::vector<double>(n, kNaN),
+                      std::vector<double>(n, kNaN),
                       std::vector<double>(n, kNaN)};
   const auto& joints = PartJoints();
   for (size_t h = 0; h < n; ++h) {
@@ -306,16 +310,20 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
     replay.CalcKeyframePose(truth_keyframe, &truth_);
     const Eigen::Matrix3Xd& mean = update.occupancy_W.mean_p_HJ[m.step];
     const Eigen::Matrix3Xd& sigma = update.occupancy_W.sigma_p_HJ[m.step];
-    double covered = 0.0, error_sum = 0.0;
+    double covered = 0.0, counted = 0.0, error_sum = 0.0;
     for (int j : joints) {
       const double error = (truth_.p_WJ.col(j) - mean.col(j)).norm();
       error_sum += error;
-      covered += error <= summary_.kappa * sigma.col(j).maxCoeff() ? 1.0 : 0.0;
+      const double spread = sigma.col(j).maxCoeff();
+      if (!(spread > kFixedJointSigma)) continue;  // nothing to cover
+      counted += 1.0;
+      covered += error <= summary_.kappa * spread ? 1.0 : 0.0;
     }
     double radius = 0.0;
     for (const Capsule& c : update.regions[m.step - 1]) radius += c.radius;
     radius /= static_cast<double>(update.regions[m.step - 1].size());
     record.covered[h] = covered;
+    record.counted[h] = counted;
     record.error_sum[h] = error_sum;
     record.radius[h] = radius;
   }
@@ -346,7 +354,7 @@ std::string PredictionMetrics::FormatCsv() const {
     add(r.latency_ms, "%.3f");
     for (size_t h = 0; h < r.radius.size(); ++h) {
       out += ',';
-      add(r.covered[h] / num_joints, "%.6g");
+      add(r.counted[h] > 0.0 ? r.covered[h] / r.counted[h] : kNaN, "%.6g");
       out += ',';
       add(r.error_sum[h] / num_joints, "%.6g");
       out += ',';
@@ -372,16 +380,17 @@ PredictionSummary PredictionMetrics::Summary() const {
   const double num_joints = static_cast<double>(PartJoints().size());
   for (size_t h = 0; h < s.horizons.size(); ++h) {
     HorizonMetrics& m = s.horizons[h];
-    double covered = 0.0, error_sum = 0.0, radius_sum = 0.0;
+    double covered = 0.0, counted = 0.0, error_sum = 0.0, radius_sum = 0.0;
     for (const UpdateRecord& r : records_) {
       if (std::isnan(r.radius[h])) continue;
       covered += r.covered[h];
+      counted += r.counted[h];
       error_sum += r.error_sum[h];
       radius_sum += r.radius[h];
       ++m.num_updates;
     }
     if (m.num_updates == 0) continue;
-    m.coverage = covered / (num_joints * m.num_updates);
+    m.coverage = counted > 0.0 ? covered / counted : kNaN;
     m.mpjpe = error_sum / (num_joints * m.num_updates);
     m.region_radius_mean = radius_sum / m.num_updates;
   }
@@ -423,7 +432,8 @@ nlohmann::json PredictionSummary::ToJson() const {
   j["horizons"] = horizons;
   j["coverage_note"] =
       "coverage: fraction of the true joint positions (17 joints of the body parts) inside the "
-      "joint sphere of radius kappa * max sigma; body radii and Z_d are not included";
+      "joint sphere of radius kappa * max sigma; body radii and Z_d are not included, nor the "
+      "joints without spread (a frozen root's hips and upper legs)";
   return j;
 }
 

@@ -318,6 +318,42 @@ TEST_F(GpPredictionTest, MetricsAreExactForPerfectAndDisplacedPredictions) {
   EXPECT_NEAR(radius_sum / 3, s.horizons[0].region_radius_mean, 1e-5);
 }
 
+// A joint without spread (a frozen root's hips and upper legs: where the forecast puts them) is
+// inside any sphere; counted, it would lift the coverage of the joints that move.
+TEST_F(GpPredictionTest, JointsWithoutSpreadAreNotCountedInTheCoverage) {
+  const Motion motion = ReadMotion(foresight::testing::DataRoot(), {"S9", "directions", 1});
+  const HumanReplay replay(motion, 0, 1.2, {});
+  PredictorOptions options;
+  options.kappa = 2.0;
+  PredictionUpdate u;
+  u.keyframe = 0;
+  HumanPose pose;
+  for (int k = 0; k <= 50; ++k) {
+    replay.CalcKeyframePose(std::min(k, replay.num_keyframes() - 1), &pose);
+    Eigen::Matrix3Xd mean = pose.p_WJ;
+    Eigen::Matrix3Xd sigma = Eigen::Matrix3Xd::Constant(3, kNumJoints, 0.01);
+    mean.row(0).array() += 0.05;  // 5 cm > 2 x 0.01: outside
+    for (int j : {0, 1, 6}) {     // exact and without spread
+      mean.col(j) = pose.p_WJ.col(j);
+      sigma.col(j).setZero();
+    }
+    u.occupancy_W.mean_p_HJ.push_back(mean);
+    u.occupancy_W.sigma_p_HJ.push_back(sigma);
+    u.occupancy_W.cov_p_HJ.push_back(
+        std::vector<Eigen::Matrix3d>(kNumJoints, 1e-4 * Eigen::Matrix3d::Identity()));
+  }
+  PredictedRegionOptions regions;
+  regions.kappa = options.kappa;
+  u.regions = CalcPredictedRegions(u.occupancy_W, regions);
+  PredictionMetrics metrics(options, "m.fsgp", 1.2);
+  metrics.Add(u, replay, 0.0);
+  const PredictionSummary s = metrics.Summary();
+  ASSERT_EQ(s.horizons[0].num_updates, 1);
+  EXPECT_EQ(s.horizons[0].coverage, 0.0);                       // not 3 / 17
+  EXPECT_NEAR(s.horizons[0].mpjpe, 0.05 * 14.0 / 17.0, 1e-12);  // the error is over all 17
+  EXPECT_THAT(metrics.FormatCsv(), ::testing::HasSubstr("\n0.000,0.000,0.000,0,"));
+}
+
 TEST(PredictionSummaryTest, NoForecasterHasNoNumbers) {
   const nlohmann::json j = PredictionSummary{}.ToJson();
   EXPECT_EQ(j["forecaster"], "none");

@@ -154,7 +154,9 @@ struct HorizonMetrics {
   int num_updates = 0;   ///< updates whose horizon lies inside the run
   /// Fraction of the true future positions of the HumanPartTable joints (17) inside their joint
   /// sphere of radius kappa max_i sigma_i around the predicted mean. Body radii and Z_d are not
-  /// included: this is the calibration of the predictor's own uncertainty.
+  /// included: this is the calibration of the predictor's own uncertainty. A joint without
+  /// spread (sigma 0: a frozen root's hips and upper legs, fixed by the skeleton where the
+  /// forecast puts them) is not counted, as in the model's calibration (calibration.h).
   double coverage = 0.0;
   double mpjpe = 0.0;               ///< mean |true - mean| over those joints [m]
   double region_radius_mean = 0.0;  ///< mean part-region radius at this step [m]
@@ -193,8 +195,9 @@ class PredictionMetrics {
   void SetRootModel(std::string name) { summary_.root_model = std::move(name); }
   PredictionSummary Summary() const;
   /// predictions.csv: one row per update, `t,t_observed,latency_ms` then per horizon h (0.4, 1,
-  /// 2 s) `coverage_h,mpjpe_h,radius_h`: this update's fraction of the 17 joints inside their
-  /// kappa-sigma sphere at t_observed + h, their mean distance to the truth [m], and the mean
+  /// 2 s) `coverage_h,mpjpe_h,radius_h`: this update's fraction of the 17 joints (those with
+  /// spread) inside their kappa-sigma sphere at t_observed + h, the 17's mean distance to the
+  /// truth [m], and the mean
   /// radius of its regions at that step [m]; empty where the truth lies past the run's end.
   /// The summary's horizon numbers are these rows' means (joint- and update-weighted).
   std::string FormatCsv() const;
@@ -204,8 +207,8 @@ class PredictionMetrics {
   /// that horizon).
   struct UpdateRecord {
     double t = 0.0, t_observed = 0.0, latency_ms = 0.0;
-    std::vector<double> covered, error_sum, radius;  ///< per horizon: joints inside, sum of
-                                                     ///< their errors [m], mean radius [m]
+    /// per horizon: joints inside, joints with spread, sum of the errors [m], mean radius [m]
+    std::vector<double> covered, counted, error_sum, radius;
   };
 
   PredictionSummary summary_;  ///< the options; the numbers come from records_
