@@ -310,12 +310,15 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
     replay.CalcKeyframePose(truth_keyframe, &truth_);
     const Eigen::Matrix3Xd& mean = update.occupancy_W.mean_p_HJ[m.step];
     const Eigen::Matrix3Xd& sigma = update.occupancy_W.sigma_p_HJ[m.step];
+    // Joints without spread have nothing to cover and are not counted, unless no joint has
+    // any (an exact forecast, the oracle's: then every joint is judged, inside if exact).
+    const bool exact = (sigma(Eigen::all, joints).array() <= kFixedJointSigma).all();
     double covered = 0.0, counted = 0.0, error_sum = 0.0;
     for (int j : joints) {
       const double error = (truth_.p_WJ.col(j) - mean.col(j)).norm();
       error_sum += error;
       const double spread = sigma.col(j).maxCoeff();
-      if (!(spread > kFixedJointSigma)) continue;  // nothing to cover
+      if (!exact && !(spread > kFixedJointSigma)) continue;
       counted += 1.0;
       covered += error <= summary_.kappa * spread ? 1.0 : 0.0;
     }

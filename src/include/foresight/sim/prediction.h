@@ -156,7 +156,8 @@ struct HorizonMetrics {
   /// sphere of radius kappa max_i sigma_i around the predicted mean. Body radii and Z_d are not
   /// included: this is the calibration of the predictor's own uncertainty. A joint without
   /// spread (sigma 0: a frozen root's hips and upper legs, fixed by the skeleton where the
-  /// forecast puts them) is not counted, as in the model's calibration (calibration.h).
+  /// forecast puts them) is not counted, as in the model's calibration (calibration.h), unless
+  /// no joint has any (the oracle's exact forecast, judged on every joint).
   double coverage = 0.0;
   double mpjpe = 0.0;               ///< mean |true - mean| over those joints [m]
   double region_radius_mean = 0.0;  ///< mean part-region radius at this step [m]
