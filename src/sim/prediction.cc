@@ -21,9 +21,6 @@ using Clock = std::chrono::steady_clock;
 // Root poses used for the root's velocity (RootMotionOptions::velocity_window): 0.2 s at 25 Hz.
 constexpr int kRootVelocityWindow = 5;
 constexpr double kHorizons[] = {0.4, 1.0, 2.0};
-// A joint whose sphere is narrower than this has no spread: the skeleton fixes it where the
-// forecast puts it (a frozen root's hips and upper legs) [m].
-constexpr double kFixedJointSigma = 1e-9;
 
 }  // namespace
 
@@ -312,13 +309,13 @@ void PredictionMetrics::Add(const PredictionUpdate& update, const HumanReplay& r
     const Eigen::Matrix3Xd& sigma = update.occupancy_W.sigma_p_HJ[m.step];
     // Joints without spread have nothing to cover and are not counted, unless no joint has
     // any (an exact forecast, the oracle's: then every joint is judged, inside if exact).
-    const bool exact = (sigma(Eigen::all, joints).array() <= kFixedJointSigma).all();
+    const bool exact = (sigma(Eigen::all, joints).array() <= kFixedSpread).all();
     double covered = 0.0, counted = 0.0, error_sum = 0.0;
     for (int j : joints) {
       const double error = (truth_.p_WJ.col(j) - mean.col(j)).norm();
       error_sum += error;
       const double spread = sigma.col(j).maxCoeff();
-      if (!exact && !(spread > kFixedJointSigma)) continue;
+      if (!exact && !(spread > kFixedSpread)) continue;
       counted += 1.0;
       covered += error <= summary_.kappa * spread ? 1.0 : 0.0;
     }

@@ -43,9 +43,6 @@ double NormalQuantile(double c) {
   return 0.5 * (lo + hi);
 }
 
-// A coordinate with less spread than this is fixed by the skeleton, not forecast [m].
-constexpr double kFixedCoordinateSigma = 1e-9;
-
 // The level-quantile of |Z| for Z the mixture (weight w: N(0, a^2), else N(0, b^2)), by bisection.
 double MixtureAbsQuantile(double w, double a, double b, double level) {
   auto cdf = [&](double q) {
@@ -173,8 +170,19 @@ struct CalibrationRatios {
 /// where it was forecast whatever the factor, so counting it would calibrate the other joints
 /// below the level (3 of the simulation's 17 joints: 93.9 % instead of 95 %).
 double Ratio(double error, double sigma) {
-  return sigma > kFixedCoordinateSigma ? error / sigma : std::numeric_limits<double>::quiet_NaN();
+  return sigma > kFixedSpread ? error / sigma : std::numeric_limits<double>::quiet_NaN();
 }
+
+/// How many ratios lie within a limit, of those that are numbers (a NaN Ratio is not counted).
+struct InsideCount {
+  double inside = 0.0, counted = 0.0;
+  void Add(double ratio, double limit) {
+    if (std::isnan(ratio)) return;
+    counted += 1.0;
+    inside += ratio <= limit ? 1.0 : 0.0;
+  }
+  double Share() const { return inside / counted; }  ///< NaN if nothing was counted
+};
 
 CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindows& windows,
                              const CalibrationOptions& options, bool positions) {
@@ -246,7 +254,7 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
       for (int j : KeptJoints()) {
         for (int c = 0; c < 3; ++c) {
           const double sigma = occ_H.sigma_p_HJ[k](c, j);
-          if (!(sigma > kFixedCoordinateSigma)) continue;  // the hips sit at fixed points
+          if (!(sigma > kFixedSpread)) continue;  // the hips sit at fixed points
           out.coordinate[k - 1].push_back(std::abs(p_HJ(c, j) - occ_H.mean_p_HJ[k](c, j)) / sigma);
         }
       }
@@ -328,43 +336,41 @@ ModelCalibration FitModelCalibration(std::span<const CalibrationFold> folds,
     }
     binning.activity_edges = out.activity_edges;
     binning.activity_position_scale.assign(out.activity_edges.size() + 1, {});
-    out.activity_position_scale.resize(out.activity_edges.size() + 1);
-    const int J = r.num_joints;
-    for (int k = 0; k < F; ++k) {
-      std::vector<std::vector<double>> by_bin(out.activity_edges.size() + 1);
-      for (std::size_t w = 0; w < r.activity.size(); ++w) {
-        auto& bin = by_bin[binning.ActivityBin(r.activity[w])];
-        bin.insert(bin.end(), r.position[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
-                   r.position[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
-      }
-      for (std::size_t b = 0; b < by_bin.size(); ++b) {
-        out.activity_position_scale[b].push_back(Quantile(&by_bin[b], options.coverage) /
-                                                 options.kappa);
-      }
-      if (!options.frozen_root) continue;
-      for (auto& bin : by_bin) bin.clear();
-      for (std::size_t w = 0; w < r.activity.size(); ++w) {
-        auto& bin = by_bin[binning.ActivityBin(r.activity[w])];
-        bin.insert(bin.end(), r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w) * J,
-                   r.position_frozen[k].begin() + static_cast<std::ptrdiff_t>(w + 1) * J);
-      }
-      out.frozen_activity_position_scale.resize(by_bin.size());
-      for (std::size_t b = 0; b < by_bin.size(); ++b) {
-        out.frozen_activity_position_scale[b].push_back(Quantile(&by_bin[b], options.coverage) /
-                                                        options.kappa);
-      }
+    std::vector<int> bin_of(r.activity.size());
+    for (std::size_t w = 0; w < r.activity.size(); ++w) {
+      bin_of[w] = binning.ActivityBin(r.activity[w]);
     }
+    // Per bin (B x F): the factor of the ratios of the bin's windows (J per window).
+    auto fit_bins = [&](const std::vector<std::vector<double>>& ratios) {
+      const std::ptrdiff_t J = r.num_joints;
+      std::vector<std::vector<double>> factors(binning.activity_position_scale.size());
+      std::vector<std::vector<double>> by_bin(factors.size());
+      for (int k = 0; k < F; ++k) {
+        for (auto& bin : by_bin) bin.clear();
+        for (std::size_t w = 0; w < bin_of.size(); ++w) {
+          const auto first = ratios[k].begin() + static_cast<std::ptrdiff_t>(w) * J;
+          by_bin[bin_of[w]].insert(by_bin[bin_of[w]].end(), first, first + J);
+        }
+        for (std::size_t b = 0; b < by_bin.size(); ++b) {
+          factors[b].push_back(Quantile(&by_bin[b], options.coverage) / options.kappa);
+        }
+      }
+      return factors;
+    };
+    out.activity_position_scale = fit_bins(r.position);
+    if (options.frozen_root) out.frozen_activity_position_scale = fit_bins(r.position_frozen);
   }
-  if (options.frozen_root) {
+  // Pooled (F): over every window, only widening if options.widen_only.
+  auto fit_pooled = [&](std::vector<std::vector<double>>* ratios) {
+    std::vector<double> factors;
     for (int k = 0; k < F; ++k) {
-      const double scale = Quantile(&r.position_frozen[k], options.coverage) / options.kappa;
-      out.frozen_position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
+      const double scale = Quantile(&(*ratios)[k], options.coverage) / options.kappa;
+      factors.push_back(options.widen_only ? std::max(1.0, scale) : scale);
     }
-  }
-  for (int k = 0; k < F; ++k) {
-    const double scale = Quantile(&r.position[k], options.coverage) / options.kappa;
-    out.position_scale.push_back(options.widen_only ? std::max(1.0, scale) : scale);
-  }
+    return factors;
+  };
+  if (options.frozen_root) out.frozen_position_scale = fit_pooled(&r.position_frozen);
+  out.position_scale = fit_pooled(&r.position);
   if (options.scale_mixture) {
     // On the calibrated features' positions; the spheres above are Gaussian (linearised).
     for (int k = 0; k < F; ++k) {
@@ -384,15 +390,12 @@ CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
   const CalibrationRatios r = CalcRatios(model, windows, options, true);
   const double q = NormalQuantile(options.coverage);
   CalibrationCoverage out;
+  auto share = [](const std::vector<double>& v, double limit) {
+    InsideCount c;
+    for (double x : v) c.Add(x, limit);
+    return c.Share();
+  };
   for (std::size_t k = 0; k < r.feature.size(); ++k) {
-    // Of the values that are numbers (Ratio).
-    auto share = [](const std::vector<double>& v, double limit) {
-      const auto counted =
-          std::count_if(v.begin(), v.end(), [](double x) { return !std::isnan(x); });
-      return static_cast<double>(
-                 std::count_if(v.begin(), v.end(), [&](double x) { return x <= limit; })) /
-             static_cast<double>(counted);
-    };
     out.feature.push_back(share(r.feature[k], q));
     out.position.push_back(share(r.position[k], options.kappa));
     out.position_frozen.push_back(share(r.position_frozen[k], options.kappa));
@@ -403,37 +406,28 @@ CalibrationCoverage CalcCalibrationCoverage(const PredictorModel& model,
   out.position_frozen_by_joint.assign(J, {});
   for (std::size_t k = 0; k < r.position.size(); ++k) {
     for (int j = 0; j < J; ++j) {
-      double inside[2] = {0, 0}, counted[2] = {0, 0};
+      InsideCount applied, frozen;
       for (std::size_t w = 0; w < W; ++w) {
-        const double x[2] = {r.position[k][w * J + j], r.position_frozen[k][w * J + j]};
-        for (int i = 0; i < 2; ++i) {
-          if (std::isnan(x[i])) continue;
-          counted[i] += 1.0;
-          inside[i] += x[i] <= options.kappa ? 1.0 : 0.0;
-        }
+        applied.Add(r.position[k][w * J + j], options.kappa);
+        frozen.Add(r.position_frozen[k][w * J + j], options.kappa);
       }
-      // A joint without spread in every window has no coverage (NaN).
-      out.position_by_joint[j].push_back(inside[0] / counted[0]);
-      out.position_frozen_by_joint[j].push_back(inside[1] / counted[1]);
+      out.position_by_joint[j].push_back(applied.Share());
+      out.position_frozen_by_joint[j].push_back(frozen.Share());
     }
   }
   const std::size_t B = model.calibration.activity_position_scale.size();
   if (B == 0) return out;
   out.position_by_activity.assign(B, {});
   for (std::size_t k = 0; k < r.position.size(); ++k) {
-    std::vector<double> inside(B, 0.0), count(B, 0.0);
-    for (std::size_t w = 0; w < r.activity.size(); ++w) {
+    std::vector<InsideCount> by_bin(B);
+    for (std::size_t w = 0; w < W; ++w) {
       const int b = model.calibration.ActivityBin(r.activity[w]);
       if (b < 0) continue;
-      for (int j = 0; j < J; ++j) {
-        const double x = r.position[k][w * J + j];
-        if (std::isnan(x)) continue;
-        inside[b] += x <= options.kappa ? 1.0 : 0.0;
-        count[b] += 1.0;
-      }
+      for (int j = 0; j < J; ++j) by_bin[b].Add(r.position[k][w * J + j], options.kappa);
     }
-    for (std::size_t b = 0; b < B; ++b)
-      out.position_by_activity[b].push_back(count[b] > 0 ? inside[b] / count[b] : 0.0);
+    for (std::size_t b = 0; b < B; ++b) {
+      out.position_by_activity[b].push_back(by_bin[b].counted > 0 ? by_bin[b].Share() : 0.0);
+    }
   }
   return out;
 }

@@ -13,9 +13,11 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include "common/random_model.h"
 #include "common/test_util.h"
@@ -49,6 +51,20 @@ Matrix3d Outer(const Vector3d& a) {
 }
 
 Matrix3d RotY(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
+
+// One subject's sequences at 50 Hz (the root increments are per 50 Hz frame), those `keep`
+// accepts.
+MotionSet Load50Hz(const std::string& subject, const std::function<bool(const SequenceId&)>& keep) {
+  LoadOptions load;
+  load.downsample_to_25hz = false;
+  MotionSet set = LoadMotions(testing::DataRoot(), std::vector<std::string>{subject}, load);
+  std::erase_if(set.motions, [&](const Motion& m) { return !keep(m.id); });
+  return set;
+}
+
+auto ActionIs(std::string action) {
+  return [action = std::move(action)](const SequenceId& id) { return id.action == action; };
+}
 
 // A walk that turns at a constant rate: per 50 Hz frame, the root turns by w about +y and moves
 // v mm along its own +z.
@@ -308,32 +324,25 @@ TEST(RootForecastTest, HeadingGlitchesAreLeftOutOfTheRootWindows) {
 
   // In the archive: S5's second sittingdown has them (the root bends far from upright), its
   // walking none.
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  const std::vector<std::string> subjects = {"S5"};
-  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
-  std::erase_if(set.motions, [](const Motion& m) {
-    return m.id.subaction != 2 || (m.id.action != "walking" && m.id.action != "sittingdown");
+  const MotionSet set = Load50Hz("S5", [](const SequenceId& id) {
+    return id.subaction == 2 && (id.action == "walking" || id.action == "sittingdown");
   });
   ASSERT_EQ(set.num_sequences(), 2);
   RootWindowSet windows = BuildRootWindows(set, 12, 50, 5, 0.0, 1.0);
+  auto walking = [&](const RootWindowSet& w) {
+    return std::count_if(w.sequence.begin(), w.sequence.end(),
+                         [&](int s) { return set.motions[s].id.action == "walking"; });
+  };
   const std::size_t before = windows.size();
+  const auto walking_before = walking(windows);
   const std::size_t dropped = DropHeadingGlitches(&windows);
   EXPECT_GT(dropped, 10u);
-  std::size_t walking_before = 0, walking_after = 0;
-  const RootWindowSet all = BuildRootWindows(set, 12, 50, 5, 0.0, 1.0);
-  for (int s : all.sequence) walking_before += set.motions[s].id.action == "walking";
-  for (int s : windows.sequence) walking_after += set.motions[s].id.action == "walking";
-  EXPECT_EQ(walking_after, walking_before);
+  EXPECT_EQ(walking(windows), walking_before);
   EXPECT_EQ(windows.size() + dropped, before);
 }
 
 TEST(RootForecastTest, TrainedOnASliceBeatsConstantVelocityOnHeldOutWalking) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  const std::vector<std::string> subjects = {"S1"};
-  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
-  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  MotionSet set = Load50Hz("S1", ActionIs("walking"));
   ASSERT_EQ(set.num_sequences(), 2);
   const int H = 12, F = 50;
   const RootWindowSet train = BuildRootWindows(set, H, F, 1, 0.0, 0.8);
@@ -543,11 +552,7 @@ std::vector<double> DrawAbsMixture(double w, double a, double b, int n, std::uin
 }
 
 TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  const std::vector<std::string> subjects = {"S1"};
-  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
-  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  MotionSet set = Load50Hz("S1", ActionIs("walking"));
   const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
   ASSERT_GT(windows.size(), 20u);
   // Window frames are the 50 Hz file's even frames.
@@ -614,15 +619,8 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   }
 }
 
-// The scale mixture: the samples' central 50 and 80 % intervals of the kept joints' coordinates
-// cover their share of the fitting windows' truth, through the samplers and FK, which the fit
-// only linearised. (Not under the sanitizers: 200 samples of 50 steps per window.)
 TEST(CalibrationTest, CrossConformalFoldsPoolEachWindowAgainstItsOwnModel) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  const std::vector<std::string> subjects = {"S1"};
-  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
-  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  MotionSet set = Load50Hz("S1", ActionIs("walking"));
   const CalibrationWindows all = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
   ASSERT_GT(all.size(), 20u);
   CalibrationWindows a, b;
@@ -677,11 +675,11 @@ TEST(CalibrationTest, CrossConformalFoldsPoolEachWindowAgainstItsOwnModel) {
   EXPECT_THROW(FitModelCalibration(sizes, options), std::invalid_argument);
 }
 
+// The scale mixture: the samples' central 50 and 80 % intervals of the kept joints' coordinates
+// cover their share of the fitting windows' truth, through the samplers and FK, which the fit
+// only linearised. (Not under the sanitizers: 200 samples of 50 steps per window.)
 TEST(CalibrationTest, ScaleMixtureSamplesCoverTheirShareOfTheFittingWindows) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  MotionSet set = LoadMotions(testing::DataRoot(), std::vector<std::string>{"S1"}, load);
-  std::erase_if(set.motions, [](const Motion& m) { return m.id.action != "walking"; });
+  MotionSet set = Load50Hz("S1", ActionIs("walking"));
   const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
   PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
                                             "models" / "p1_6d_paper.fsgp");
@@ -773,13 +771,8 @@ TEST(CalibrationTest, BodyActivityIsTheRmsJointSpeedInTheRootFrame) {
 }
 
 TEST(CalibrationTest, ActivityBinsCoverTheirShareOfTheirOwnWindows) {
-  LoadOptions load;
-  load.downsample_to_25hz = false;
-  const std::vector<std::string> subjects = {"S1"};
-  MotionSet set = LoadMotions(testing::DataRoot(), subjects, load);
-  std::erase_if(set.motions, [](const Motion& m) {
-    return m.id.action != "walking" && m.id.action != "phoning";
-  });
+  MotionSet set = Load50Hz(
+      "S1", [](const SequenceId& id) { return id.action == "walking" || id.action == "phoning"; });
   const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
   PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
                                             "models" / "p1_6d_paper.fsgp");

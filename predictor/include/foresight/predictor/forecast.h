@@ -64,6 +64,11 @@ struct SamplingOptions {
   bool IsValid(std::string* error) const;
 };
 
+/// An occupancy sigma at or below this has no spread [m]: the skeleton fixes that joint or
+/// coordinate where the forecast puts it (the hips at the root of the root frame; with a frozen
+/// root also the upper legs), so there is nothing for a region to cover or a factor to fit.
+inline constexpr double kFixedSpread = 1e-9;
+
 /// Per joint and step, where the person will be: the mean and covariance of the sampled
 /// positions. (F + 1) steps, step 0 the observed pose (covariance 0).
 struct Occupancy {
