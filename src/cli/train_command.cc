@@ -70,6 +70,7 @@ struct TrainCommandOptions {
   bool no_root = false;
   bool no_calibration = false;
   bool no_scale_mixture = false;
+  bool position_bins_only = false;
   int activity_bins = 5;
   std::vector<std::string> calibrate_on;
   std::vector<std::string> calibration_body;
@@ -242,6 +243,7 @@ void FitCalibration(const TrainCommandOptions& o, std::span<const CalibrationFol
   options.activity_bins = o.activity_bins;
   options.widen_only = widen_only;
   options.scale_mixture = !o.no_scale_mixture;
+  options.activity_features = !o.position_bins_only;
   const auto start = std::chrono::steady_clock::now();
   model->calibration = FitModelCalibration(folds, options);
   std::size_t num_windows = 0;
@@ -529,9 +531,13 @@ void SetupTrainCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--activity-bins", o->activity_bins,
                   "Fit the position calibration per bin of observed body activity (RMS joint "
-                  "speed over the input window), split at its quantiles; 1 = one factor per step")
+                  "speed over the input window), split at its quantiles, and with it the feature "
+                  "factors and the samples' mixture; 1 = one factor per step")
       ->check(CLI::Range(1, 10))
       ->capture_default_str();
+  cmd->add_flag("--position-bins-only", o->position_bins_only,
+                "Bin only the position calibration by activity: one feature factor and one "
+                "sample mixture per step for every window (format 4's calibration)");
   cmd->add_option("--root-epochs", o->root_epochs, "Maximum epochs of the root forecaster")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

@@ -132,6 +132,14 @@ TEST(DeterminismTest, TrainRepeatsExactly) {
               a.root->noise_yaw_rate == b.root->noise_yaw_rate);
   EXPECT_EQ(a.calibration.feature_scale, b.calibration.feature_scale);
   EXPECT_EQ(a.calibration.position_scale, b.calibration.position_scale);
+  ASSERT_FALSE(a.calibration.activity_feature_scale.empty());  // the default trains the bins
+  EXPECT_EQ(a.calibration.activity_feature_scale, b.calibration.activity_feature_scale);
+  ASSERT_EQ(a.calibration.activity_scale_mixture.size(),
+            b.calibration.activity_scale_mixture.size());
+  for (std::size_t i = 0; i < a.calibration.activity_scale_mixture.size(); ++i) {
+    EXPECT_EQ(a.calibration.activity_scale_mixture[i].wide,
+              b.calibration.activity_scale_mixture[i].wide);
+  }
   EXPECT_EQ(a.provenance.best_val_nll, b.provenance.best_val_nll);
   EXPECT_EQ(a.provenance.best_epoch, b.provenance.best_epoch);
 }

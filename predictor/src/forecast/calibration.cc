@@ -161,6 +161,7 @@ struct CalibrationRatios {
   /// frame of each future frame's own root (P1's positions), from the body occupancy; not the
   /// hips' fixed coordinates (zero spread and zero error).
   std::vector<std::vector<double>> coordinate;
+  std::vector<std::vector<int>> coordinate_bin;  ///< the activity bin of each coordinate's window
   std::vector<double> activity;  ///< per window (CalcBodyActivity of its observed frames)
   int num_joints = 0;            ///< position[k] holds num_joints values per window, in order
 };
@@ -205,6 +206,7 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
   out.feature.resize(F);
   out.position.resize(F);
   out.coordinate.resize(F);
+  out.coordinate_bin.resize(F);
   out.position_frozen.resize(F);
   out.num_joints = static_cast<int>(joints.size());
   for (std::size_t w = 0; w < windows.size(); ++w) {
@@ -221,8 +223,9 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
         out.feature[k].push_back(std::abs(e) / std::sqrt(var(k, g)));
       }
     }
-    if (!positions) continue;
     out.activity.push_back(CalcBodyActivity(v.leftCols(H)));
+    if (!positions) continue;
+    const int bin = model.calibration.ActivityBin(out.activity.back());
     const std::span<const double> position_scale =
         model.calibration.PositionScale(out.activity.back());
     const std::span<const double> frozen_scale =
@@ -256,6 +259,7 @@ CalibrationRatios CalcRatios(const PredictorModel& model, const CalibrationWindo
           const double sigma = occ_H.sigma_p_HJ[k](c, j);
           if (!(sigma > kFixedSpread)) continue;  // the hips sit at fixed points
           out.coordinate[k - 1].push_back(std::abs(p_HJ(c, j) - occ_H.mean_p_HJ[k](c, j)) / sigma);
+          out.coordinate_bin[k - 1].push_back(bin);
         }
       }
     }
@@ -276,6 +280,11 @@ void AppendRatios(CalibrationRatios&& from, CalibrationRatios* to) {
   append(from.position, &to->position);
   append(from.position_frozen, &to->position_frozen);
   append(from.coordinate, &to->coordinate);
+  if (to->coordinate_bin.empty()) to->coordinate_bin.resize(from.coordinate_bin.size());
+  for (std::size_t k = 0; k < from.coordinate_bin.size(); ++k) {
+    to->coordinate_bin[k].insert(to->coordinate_bin[k].end(), from.coordinate_bin[k].begin(),
+                                 from.coordinate_bin[k].end());
+  }
   to->activity.insert(to->activity.end(), from.activity.begin(), from.activity.end());
   to->num_joints = from.num_joints;
 }
@@ -319,46 +328,64 @@ ModelCalibration FitModelCalibration(std::span<const CalibrationFold> folds,
   // Features first; the positions are then calibrated on the calibrated features.
   CalibrationRatios r = CalcPooledRatios(models, folds, options, false);
   const double q = NormalQuantile(options.coverage);
+  // The bins' edges, for ActivityBin, at the quantiles of the windows' activity.
+  FORESIGHT_THROW_UNLESS(options.activity_bins >= 1, "activity_bins must be >= 1");
+  for (int b = 1; b < options.activity_bins; ++b) {
+    std::vector<double> a = r.activity;
+    const double edge = Quantile(&a, static_cast<double>(b) / options.activity_bins);
+    // Ties (a still clip repeated) would make an empty bin: keep the edges increasing.
+    if (out.activity_edges.empty() || edge > out.activity_edges.back())
+      out.activity_edges.push_back(edge);
+  }
+  const bool binned = !out.activity_edges.empty();
+  const std::size_t B = out.activity_edges.size() + 1;
+  auto bins_of = [&](const std::vector<double>& activity) {
+    std::vector<int> bin(activity.size());
+    for (std::size_t w = 0; w < activity.size(); ++w) {
+      bin[w] = static_cast<int>(
+          std::upper_bound(out.activity_edges.begin(), out.activity_edges.end(), activity[w]) -
+          out.activity_edges.begin());
+    }
+    return bin;
+  };
+  // Per bin (B x F): the quantile of the ratios of the bin's windows (n per window) over limit.
+  auto fit_bins = [&](const std::vector<std::vector<double>>& ratios, std::ptrdiff_t n,
+                      const std::vector<int>& bin_of, double limit) {
+    std::vector<std::vector<double>> factors(B);
+    std::vector<std::vector<double>> by_bin(B);
+    for (int k = 0; k < F; ++k) {
+      for (auto& bin : by_bin) bin.clear();
+      for (std::size_t w = 0; w < bin_of.size(); ++w) {
+        const auto first = ratios[k].begin() + static_cast<std::ptrdiff_t>(w) * n;
+        by_bin[bin_of[w]].insert(by_bin[bin_of[w]].end(), first, first + n);
+      }
+      for (std::size_t b = 0; b < B; ++b) {
+        factors[b].push_back(Quantile(&by_bin[b], options.coverage) / limit);
+      }
+    }
+    return factors;
+  };
+  // The bins before the pooled factors: Quantile reorders the ratios of a step.
+  if (binned && options.activity_features) {
+    out.activity_feature_scale =
+        fit_bins(r.feature, models[0].norm.num_groups(), bins_of(r.activity), q);
+  }
   for (int k = 0; k < F; ++k)
     out.feature_scale.push_back(Quantile(&r.feature[k], options.coverage) / q);
-  for (PredictorModel& m : models) m.calibration.feature_scale = out.feature_scale;
+  for (PredictorModel& m : models) {
+    m.calibration.feature_scale = out.feature_scale;
+    // Edges without a table of theirs would be an invalid model.
+    if (!out.activity_feature_scale.empty()) m.calibration.activity_edges = out.activity_edges;
+    m.calibration.activity_feature_scale = out.activity_feature_scale;
+  }
   r = CalcPooledRatios(models, folds, options, true);
-  // The bins' edges, for ActivityBin.
-  ModelCalibration binning;
-  FORESIGHT_THROW_UNLESS(options.activity_bins >= 1, "activity_bins must be >= 1");
-  if (options.activity_bins > 1) {
-    std::vector<double> a = r.activity;
-    for (int b = 1; b < options.activity_bins; ++b) {
-      const double edge = Quantile(&a, static_cast<double>(b) / options.activity_bins);
-      // Ties (a still clip repeated) would make an empty bin: keep the edges increasing.
-      if (out.activity_edges.empty() || edge > out.activity_edges.back())
-        out.activity_edges.push_back(edge);
+  if (binned) {
+    const std::vector<int> bin_of = bins_of(r.activity);
+    out.activity_position_scale = fit_bins(r.position, r.num_joints, bin_of, options.kappa);
+    if (options.frozen_root) {
+      out.frozen_activity_position_scale =
+          fit_bins(r.position_frozen, r.num_joints, bin_of, options.kappa);
     }
-    binning.activity_edges = out.activity_edges;
-    binning.activity_position_scale.assign(out.activity_edges.size() + 1, {});
-    std::vector<int> bin_of(r.activity.size());
-    for (std::size_t w = 0; w < r.activity.size(); ++w) {
-      bin_of[w] = binning.ActivityBin(r.activity[w]);
-    }
-    // Per bin (B x F): the factor of the ratios of the bin's windows (J per window).
-    auto fit_bins = [&](const std::vector<std::vector<double>>& ratios) {
-      const std::ptrdiff_t J = r.num_joints;
-      std::vector<std::vector<double>> factors(binning.activity_position_scale.size());
-      std::vector<std::vector<double>> by_bin(factors.size());
-      for (int k = 0; k < F; ++k) {
-        for (auto& bin : by_bin) bin.clear();
-        for (std::size_t w = 0; w < bin_of.size(); ++w) {
-          const auto first = ratios[k].begin() + static_cast<std::ptrdiff_t>(w) * J;
-          by_bin[bin_of[w]].insert(by_bin[bin_of[w]].end(), first, first + J);
-        }
-        for (std::size_t b = 0; b < by_bin.size(); ++b) {
-          factors[b].push_back(Quantile(&by_bin[b], options.coverage) / options.kappa);
-        }
-      }
-      return factors;
-    };
-    out.activity_position_scale = fit_bins(r.position);
-    if (options.frozen_root) out.frozen_activity_position_scale = fit_bins(r.position_frozen);
   }
   // Pooled (F): over every window, only widening if options.widen_only.
   auto fit_pooled = [&](std::vector<std::vector<double>>* ratios) {
@@ -373,11 +400,23 @@ ModelCalibration FitModelCalibration(std::span<const CalibrationFold> folds,
   out.position_scale = fit_pooled(&r.position);
   if (options.scale_mixture) {
     // On the calibrated features' positions; the spheres above are Gaussian (linearised).
+    auto add = [](ScaleMixture* m, const ScaleMixtureStep& s) {
+      m->weight.push_back(s.weight);
+      m->narrow.push_back(s.narrow);
+      m->wide.push_back(s.wide);
+    };
+    if (binned && options.activity_features) out.activity_scale_mixture.resize(B);
     for (int k = 0; k < F; ++k) {
-      const ScaleMixtureStep s = FitScaleMixture(std::move(r.coordinate[k]));
-      out.scale_mixture.weight.push_back(s.weight);
-      out.scale_mixture.narrow.push_back(s.narrow);
-      out.scale_mixture.wide.push_back(s.wide);
+      if (!out.activity_scale_mixture.empty()) {
+        std::vector<std::vector<double>> by_bin(B);
+        for (std::size_t i = 0; i < r.coordinate[k].size(); ++i) {
+          by_bin[r.coordinate_bin[k][i]].push_back(r.coordinate[k][i]);
+        }
+        for (std::size_t b = 0; b < B; ++b) {
+          add(&out.activity_scale_mixture[b], FitScaleMixture(std::move(by_bin[b])));
+        }
+      }
+      add(&out.scale_mixture, FitScaleMixture(std::move(r.coordinate[k])));
     }
   }
   out.fitted_on = std::to_string(num_windows) + " held-out windows";

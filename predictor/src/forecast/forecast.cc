@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 
+#include "foresight/predictor/calibration.h"
 #include "foresight/predictor/error.h"
 #include "foresight/predictor/kinematics.h"
 #include "foresight/predictor/skeleton.h"
@@ -110,11 +111,15 @@ Forecast MotionPredictor::CalcForecast(const Eigen::Ref<const Eigen::MatrixXd>& 
                              std::to_string(past_values.cols()) + ", expected 99 x " +
                              std::to_string(H));
   const Eigen::MatrixXd features = EncodeFeatures(model_.norm.representation, past_values);
-  return CalcForecastNormalized(model_.norm.Normalize(features));
+  const ModelCalibration& c = model_.calibration;
+  const bool binned = !c.activity_feature_scale.empty() || !c.activity_scale_mixture.empty();
+  return CalcForecastNormalized(
+      model_.norm.Normalize(features),
+      binned ? CalcBodyActivity(past_values) : std::numeric_limits<double>::quiet_NaN());
 }
 
-Forecast MotionPredictor::CalcForecastNormalized(
-    const Eigen::Ref<const Eigen::MatrixXd>& input) const {
+Forecast MotionPredictor::CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input,
+                                                 double activity) const {
   const GpConfig& config = gp_.config();
   const int G = num_groups(), H = config.input_size, F = config.output_size, L = config.num_latents;
   FORESIGHT_THROW_UNLESS(input.rows() == G && input.cols() == H,
@@ -140,12 +145,12 @@ Forecast MotionPredictor::CalcForecastNormalized(
     f.noise_var.col(g) = (s * s) * (p.noise_var.array() + p.jitter_y);
   }
   // The model's per-step calibration scales every group's standard deviation at step k.
-  const std::vector<double>& scale = model_.calibration.feature_scale;
+  const std::span<const double> scale = model_.calibration.FeatureScale(activity);
   for (int k = 0; k < static_cast<int>(scale.size()) && k < F; ++k) {
     f.psi.row(k) *= scale[k];
     f.noise_var.row(k) *= scale[k] * scale[k];
   }
-  f.mixture = model_.calibration.scale_mixture;
+  f.mixture = model_.calibration.Mixture(activity);
   return f;
 }
 

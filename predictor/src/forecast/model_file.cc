@@ -222,10 +222,19 @@ json CalibrationToJson(const ModelCalibration& c) {
     j["frozen_position_scale"] = c.frozen_position_scale;
     j["frozen_activity_position_scale"] = c.frozen_activity_position_scale;
   }
-  if (!c.scale_mixture.empty()) {
-    j["scale_mixture"] = {{"weight", c.scale_mixture.weight},
-                          {"narrow", c.scale_mixture.narrow},
-                          {"wide", c.scale_mixture.wide}};
+  auto mixture = [](const ScaleMixture& m) {
+    return json{{"weight", m.weight}, {"narrow", m.narrow}, {"wide", m.wide}};
+  };
+  if (!c.scale_mixture.empty()) j["scale_mixture"] = mixture(c.scale_mixture);
+  if (!c.activity_feature_scale.empty()) {
+    j["activity_edges"] = c.activity_edges;
+    j["activity_feature_scale"] = c.activity_feature_scale;
+  }
+  if (!c.activity_scale_mixture.empty()) {
+    j["activity_edges"] = c.activity_edges;
+    json bins = json::array();
+    for (const ScaleMixture& m : c.activity_scale_mixture) bins.push_back(mixture(m));
+    j["activity_scale_mixture"] = bins;
   }
   return j;
 }
@@ -248,12 +257,34 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
     c.frozen_activity_position_scale =
         Get<std::vector<std::vector<double>>>(j, "frozen_activity_position_scale", path, w);
   }
+  auto mixture = [&](const json& m, const std::string& where) {
+    if (!m.is_object()) throw InputError(path, 0, "field '" + where + "' must be an object");
+    ScaleMixture out;
+    out.weight = Get<std::vector<double>>(m, "weight", path, where);
+    out.narrow = Get<std::vector<double>>(m, "narrow", path, where);
+    out.wide = Get<std::vector<double>>(m, "wide", path, where);
+    return out;
+  };
   if (j.contains("scale_mixture")) {
-    const json& m = j["scale_mixture"];
-    const std::string wm = "calibration.scale_mixture";
-    c.scale_mixture.weight = Get<std::vector<double>>(m, "weight", path, wm);
-    c.scale_mixture.narrow = Get<std::vector<double>>(m, "narrow", path, wm);
-    c.scale_mixture.wide = Get<std::vector<double>>(m, "wide", path, wm);
+    c.scale_mixture = mixture(j["scale_mixture"], "calibration.scale_mixture");
+  }
+  // Optional: files before version 5 have neither.
+  if (j.contains("activity_edges")) {
+    c.activity_edges = Get<std::vector<double>>(j, "activity_edges", path, w);
+  }
+  if (j.contains("activity_feature_scale")) {
+    c.activity_feature_scale =
+        Get<std::vector<std::vector<double>>>(j, "activity_feature_scale", path, w);
+  }
+  if (j.contains("activity_scale_mixture")) {
+    const json& bins = j["activity_scale_mixture"];
+    if (!bins.is_array()) {
+      throw InputError(path, 0, "field 'calibration.activity_scale_mixture' must be an array");
+    }
+    for (std::size_t b = 0; b < bins.size(); ++b) {
+      c.activity_scale_mixture.push_back(
+          mixture(bins[b], "calibration.activity_scale_mixture[" + std::to_string(b) + "]"));
+    }
   }
   return c;
 }
@@ -342,15 +373,28 @@ std::uint32_t Crc32(std::string_view bytes) {
 }  // namespace
 
 int ModelCalibration::ActivityBin(double activity) const {
-  if (activity_position_scale.empty() || !std::isfinite(activity)) return -1;
+  const bool binned = !activity_position_scale.empty() || !activity_feature_scale.empty() ||
+                      !activity_scale_mixture.empty();
+  if (!binned || !std::isfinite(activity)) return -1;
   return static_cast<int>(std::upper_bound(activity_edges.begin(), activity_edges.end(), activity) -
                           activity_edges.begin());
 }
 
 std::span<const double> ModelCalibration::PositionScale(double activity) const {
-  const int bin = ActivityBin(activity);
+  const int bin = activity_position_scale.empty() ? -1 : ActivityBin(activity);
   return bin < 0 ? std::span<const double>(position_scale)
                  : std::span<const double>(activity_position_scale[bin]);
+}
+
+std::span<const double> ModelCalibration::FeatureScale(double activity) const {
+  const int bin = activity_feature_scale.empty() ? -1 : ActivityBin(activity);
+  return bin < 0 ? std::span<const double>(feature_scale)
+                 : std::span<const double>(activity_feature_scale[bin]);
+}
+
+const ScaleMixture& ModelCalibration::Mixture(double activity) const {
+  const int bin = activity_scale_mixture.empty() ? -1 : ActivityBin(activity);
+  return bin < 0 ? scale_mixture : activity_scale_mixture[bin];
 }
 
 std::span<const double> ModelCalibration::PositionScale(double activity, bool frozen_root) const {
@@ -395,32 +439,51 @@ bool PredictorModel::IsValid(std::string* error) const {
   };
   scale_ok(calibration.feature_scale, "feature_scale");
   scale_ok(calibration.position_scale, "position_scale");
-  const ScaleMixture& mix = calibration.scale_mixture;
-  if (e.empty() && !mix.empty()) {
-    scale_ok(mix.narrow, "scale_mixture.narrow");
-    scale_ok(mix.wide, "scale_mixture.wide");
+  auto mixture_ok = [&](const ScaleMixture& mix, const std::string& name) {
+    if (!e.empty() || mix.empty()) return;
+    scale_ok(mix.narrow, (name + ".narrow").c_str());
+    scale_ok(mix.wide, (name + ".wide").c_str());
     if (e.empty() &&
         (mix.weight.size() != static_cast<std::size_t>(c.output_size) ||
          mix.narrow.size() != mix.weight.size() || mix.wide.size() != mix.weight.size())) {
-      e = "PredictorModel: calibration.scale_mixture needs F = " + std::to_string(c.output_size) +
+      e = "PredictorModel: calibration." + name + " needs F = " + std::to_string(c.output_size) +
           " values in weight, narrow and wide, has " + std::to_string(mix.weight.size()) + ", " +
           std::to_string(mix.narrow.size()) + ", " + std::to_string(mix.wide.size());
     }
     for (std::size_t k = 0; e.empty() && k < mix.weight.size(); ++k) {
       if (!(mix.weight[k] >= 0.0 && mix.weight[k] <= 1.0)) {
-        e = "PredictorModel: calibration.scale_mixture.weight[" + std::to_string(k) +
+        e = "PredictorModel: calibration." + name + ".weight[" + std::to_string(k) +
             "] = " + std::to_string(mix.weight[k]) + "; must be in [0, 1]";
       }
     }
-  }
+  };
+  mixture_ok(calibration.scale_mixture, "scale_mixture");
   const auto& edges = calibration.activity_edges;
   const auto& bins = calibration.activity_position_scale;
   if (e.empty() && !bins.empty() && edges.size() + 1 != bins.size()) {
     e = "PredictorModel: calibration has " + std::to_string(bins.size()) + " activity bins but " +
         std::to_string(edges.size()) + " activity_edges; must be one fewer edge than bins";
   }
-  if (e.empty() && bins.empty() && !edges.empty()) {
+  const auto& feature_bins = calibration.activity_feature_scale;
+  const auto& mixture_bins = calibration.activity_scale_mixture;
+  if (e.empty() && !feature_bins.empty() && edges.size() + 1 != feature_bins.size()) {
+    e = "PredictorModel: calibration has " + std::to_string(feature_bins.size()) +
+        " activity_feature_scale bins for " + std::to_string(edges.size()) + " activity_edges";
+  }
+  if (e.empty() && !mixture_bins.empty() && edges.size() + 1 != mixture_bins.size()) {
+    e = "PredictorModel: calibration has " + std::to_string(mixture_bins.size()) +
+        " activity_scale_mixture bins for " + std::to_string(edges.size()) + " activity_edges";
+  }
+  if (e.empty() && bins.empty() && feature_bins.empty() && mixture_bins.empty() && !edges.empty()) {
     e = "PredictorModel: calibration.activity_edges without activity_position_scale";
+  }
+  for (std::size_t b = 0; e.empty() && b < feature_bins.size(); ++b) {
+    const std::string name = "activity_feature_scale[" + std::to_string(b) + "]";
+    if (feature_bins[b].empty()) e = "PredictorModel: calibration." + name + " is empty";
+    scale_ok(feature_bins[b], name.c_str());
+  }
+  for (std::size_t b = 0; b < mixture_bins.size(); ++b) {
+    mixture_ok(mixture_bins[b], "activity_scale_mixture[" + std::to_string(b) + "]");
   }
   for (std::size_t i = 0; e.empty() && i < edges.size(); ++i) {
     if (!std::isfinite(edges[i]) || (i > 0 && !(edges[i] > edges[i - 1]))) {

@@ -56,11 +56,16 @@ nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string&
   out["calibration"]["frozen_position_scale"] = model.calibration.frozen_position_scale;
   out["calibration"]["frozen_activity_position_scale"] =
       model.calibration.frozen_activity_position_scale;
-  const ScaleMixture& mix = model.calibration.scale_mixture;
-  out["calibration"]["scale_mixture"] =
-      mix.empty()
-          ? nlohmann::json(nullptr)
-          : nlohmann::json{{"weight", mix.weight}, {"narrow", mix.narrow}, {"wide", mix.wide}};
+  auto mixture = [](const ScaleMixture& mix) {
+    return mix.empty()
+               ? nlohmann::json(nullptr)
+               : nlohmann::json{{"weight", mix.weight}, {"narrow", mix.narrow}, {"wide", mix.wide}};
+  };
+  out["calibration"]["scale_mixture"] = mixture(model.calibration.scale_mixture);
+  out["calibration"]["activity_feature_scale"] = model.calibration.activity_feature_scale;
+  nlohmann::json bins = nlohmann::json::array();
+  for (const ScaleMixture& m : model.calibration.activity_scale_mixture) bins.push_back(mixture(m));
+  out["calibration"]["activity_scale_mixture"] = bins;
   return out;
 }
 
@@ -79,18 +84,24 @@ std::string DescribeScaleMixture(const ScaleMixture& mixture) {
 
 std::vector<std::string> DescribeCalibrationDetails(const ModelCalibration& c) {
   const std::size_t F = std::max(c.feature_scale.size(), c.position_scale.size());
-  auto steps = [&](const std::vector<double>& v) {
+  auto steps = [&](const std::vector<double>& v, const char* what = "position") {
     auto at = [&](std::size_t k) { return k < v.size() ? v[k] : 1.0; };
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "position sd x %.2f / %.2f / %.2f", at(0), at(F / 2 - 1),
+    char buf[80];
+    std::snprintf(buf, sizeof buf, "%s sd x %.2f / %.2f / %.2f", what, at(0), at(F / 2 - 1),
                   at(F - 1));
     return std::string(buf);
   };
   auto bins = [&](const std::vector<std::vector<double>>& factors, const std::string& indent,
                   std::vector<std::string>* out) {
     for (std::size_t b = 0; b < factors.size(); ++b) {
-      out->push_back(indent + "body activity " + ActivityBinLabel(c, static_cast<int>(b)) + ": " +
-                     steps(factors[b]));
+      std::string line = indent + "body activity " + ActivityBinLabel(c, static_cast<int>(b)) +
+                         ": " + steps(factors[b]);
+      // The bin's feature factors and tails, on the root-applied bins' lines.
+      if (indent.empty() && b < c.activity_feature_scale.size())
+        line += ", " + steps(c.activity_feature_scale[b], "feature");
+      if (indent.empty() && b < c.activity_scale_mixture.size())
+        line += ", tails " + DescribeScaleMixture(c.activity_scale_mixture[b]);
+      out->push_back(line);
     }
   };
   std::vector<std::string> out;

@@ -530,6 +530,39 @@ TEST(ModelFileVersion2Test, RootAndCalibrationRoundTripAndVersion1StillLoads) {
   bad.calibration.scale_mixture.wide.resize(49);
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("scale_mixture.wide"));
+  // Activity-binned feature factors and tails (version 5): round trip, which a window gets, and
+  // what IsValid names.
+  model.calibration.activity_feature_scale = {
+      std::vector<double>(50, 0.3), std::vector<double>(50, 0.8), std::vector<double>(50, 1.4)};
+  for (double narrow : {0.2, 0.4, 0.6}) {
+    model.calibration.activity_scale_mixture.push_back({std::vector<double>(50, 0.6),
+                                                        std::vector<double>(50, narrow),
+                                                        std::vector<double>(50, 2.0 * narrow)});
+  }
+  SavePredictorModel(model, dir / "feature_bins.fsgp");
+  const PredictorModel features = LoadPredictorModel(dir / "feature_bins.fsgp");
+  EXPECT_EQ(features.calibration.activity_feature_scale, model.calibration.activity_feature_scale);
+  ASSERT_EQ(features.calibration.activity_scale_mixture.size(), 3u);
+  EXPECT_EQ(features.calibration.activity_scale_mixture[2].wide,
+            model.calibration.activity_scale_mixture[2].wide);
+  EXPECT_EQ(features.calibration.FeatureScale(0.2)[7], 0.8);
+  EXPECT_EQ(features.calibration.FeatureScale(std::nan(""))[7], model.calibration.feature_scale[7]);
+  EXPECT_EQ(features.calibration.Mixture(7.0).narrow[0], 0.6);
+  EXPECT_EQ(features.calibration.Mixture(std::nan("")).narrow,
+            model.calibration.scale_mixture.narrow);  // the pooled one
+  EXPECT_EQ(back.calibration.FeatureScale(0.2)[7], back.calibration.feature_scale[7]);  // no bins
+  bad = model;
+  bad.calibration.activity_feature_scale.pop_back();
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("2 activity_feature_scale bins for 2 activity_edges"));
+  bad = model;
+  bad.calibration.activity_scale_mixture[1].weight[4] = -0.1;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("activity_scale_mixture[1].weight[4] = -0.1"));
+  bad = model;
+  bad.calibration.activity_position_scale.clear();
+  bad.calibration.frozen_activity_position_scale.clear();
+  EXPECT_TRUE(bad.IsValid(&error)) << error;  // feature bins alone have their edges
   // Bad factors are named.
   model.calibration.position_scale[3] = -1.0;
   EXPECT_FALSE(model.IsValid(&error));
@@ -549,6 +582,20 @@ std::vector<double> DrawAbsMixture(double w, double a, double b, int n, std::uin
   std::vector<double> out(n);
   for (double& x : out) x = std::abs(normal(rng)) * (uniform(rng) < w ? a : b);
   return out;
+}
+
+// S1's walking and phoning tails: a still person and a moving one, for the activity bins.
+CalibrationWindows WalkingAndPhoningWindows() {
+  MotionSet set = Load50Hz(
+      "S1", [](const SequenceId& id) { return id.action == "walking" || id.action == "phoning"; });
+  return BuildCalibrationWindows(set, 12, 50, 0.8, 3);
+}
+
+PredictorModel UncalibratedPaperModel() {
+  PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
+                                            "models" / "p1_6d_paper.fsgp");
+  model.calibration = {};
+  return model;
 }
 
 TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
@@ -770,13 +817,67 @@ TEST(CalibrationTest, BodyActivityIsTheRmsJointSpeedInTheRootFrame) {
   EXPECT_THROW(CalcBodyActivity(still.leftCols(1)), std::invalid_argument);
 }
 
+// The feature factors per activity bin: every bin's own windows are covered at 95 %, a still
+// person's spread shrinks further than a walker's, and the forecast carries its window's bin.
+TEST(CalibrationTest, ActivityFeatureBinsCoverTheirShareOfTheirOwnWindows) {
+  const CalibrationWindows windows = WalkingAndPhoningWindows();
+  PredictorModel model = UncalibratedPaperModel();
+  const MotionPredictor raw(model);
+  CalibrationOptions options;
+  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  options.activity_bins = 2;
+  options.frozen_root = false;
+  model.calibration = FitModelCalibration(model, windows, options);
+  const ModelCalibration& c = model.calibration;
+  ASSERT_EQ(c.activity_feature_scale.size(), 2u);
+  ASSERT_EQ(c.activity_scale_mixture.size(), 2u);
+  std::array<CalibrationWindows, 2> by_bin;
+  for (std::size_t w = 0; w < windows.size(); ++w) {
+    const int b = c.ActivityBin(CalcBodyActivity(windows.values[w].leftCols(12)));
+    ASSERT_GE(b, 0);
+    by_bin[b].values.push_back(windows.values[w]);
+    by_bin[b].X_AH.push_back(windows.X_AH[w]);
+  }
+  const MotionPredictor calibrated(model);
+  for (int b = 0; b < 2; ++b) {
+    ASSERT_GT(by_bin[b].size(), 5u);
+    const CalibrationCoverage cov = CalcCalibrationCoverage(model, by_bin[b], options);
+    for (int k : {0, 9, 24, 49}) {
+      EXPECT_NEAR(cov.feature[k], 0.95, 0.006) << "bin " << b << " step " << k + 1;
+      EXPECT_NEAR(cov.position[k], 0.95, 0.015) << "bin " << b << " step " << k + 1;
+    }
+    // The forecast's spread is the raw one times the bin's factor; the mean is unchanged.
+    const Eigen::MatrixXd past = by_bin[b].values[0].leftCols(12);
+    const Forecast f0 = raw.CalcForecast(past), f = calibrated.CalcForecast(past);
+    EXPECT_EQ(f.mean, f0.mean);
+    const Eigen::MatrixXd v0 = f0.CalcMarginalVariance(), v = f.CalcMarginalVariance();
+    for (int k : {0, 24, 49}) {
+      EXPECT_NEAR(std::sqrt(v(k, 5) / v0(k, 5)), c.activity_feature_scale[b][k], 1e-9) << k;
+    }
+    EXPECT_EQ(f.mixture.narrow, c.activity_scale_mixture[b].narrow);
+  }
+  for (int k : {0, 9, 24, 49}) {
+    // The pooled quantile lies between the bins' (and the bins differ: they are worth having).
+    const double lo = std::min(c.activity_feature_scale[0][k], c.activity_feature_scale[1][k]);
+    const double hi = std::max(c.activity_feature_scale[0][k], c.activity_feature_scale[1][k]);
+    EXPECT_LE(lo, c.feature_scale[k]) << k;
+    EXPECT_GE(hi, c.feature_scale[k]) << k;
+    EXPECT_GT(hi / lo, 1.1) << k;
+  }
+  // Without feature bins the factors are one per step, as in format 4.
+  options.activity_features = false;
+  PredictorModel plain = model;
+  plain.calibration = {};
+  const ModelCalibration positions_only = FitModelCalibration(plain, windows, options);
+  EXPECT_TRUE(positions_only.activity_feature_scale.empty());
+  EXPECT_TRUE(positions_only.activity_scale_mixture.empty());
+  EXPECT_EQ(positions_only.feature_scale, c.feature_scale);
+  EXPECT_EQ(positions_only.activity_edges, c.activity_edges);
+}
+
 TEST(CalibrationTest, ActivityBinsCoverTheirShareOfTheirOwnWindows) {
-  MotionSet set = Load50Hz(
-      "S1", [](const SequenceId& id) { return id.action == "walking" || id.action == "phoning"; });
-  const CalibrationWindows windows = BuildCalibrationWindows(set, 12, 50, 0.8, 3);
-  PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
-                                            "models" / "p1_6d_paper.fsgp");
-  model.calibration = {};
+  const CalibrationWindows windows = WalkingAndPhoningWindows();
+  PredictorModel model = UncalibratedPaperModel();
   CalibrationOptions options;
   options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
   options.activity_bins = 2;

@@ -61,6 +61,10 @@ struct CalibrationOptions {
   /// 1 = no bins. The bins' factors may be below 1: a bin's windows are alike in how much the
   /// person moves, which is what made pooled factors below 1 unsafe.
   int activity_bins = 5;
+  /// With bins: fit the feature factors and the samples' tails per bin as well
+  /// (ModelCalibration::activity_feature_scale, activity_scale_mixture), the position factors
+  /// on top of them; false: one feature factor and one mixture per step for every window.
+  bool activity_features = true;
   /// Fit ModelCalibration::scale_mixture on the calibrated positions' coordinates (P1's 16 kept
   /// joints in each frame's root frame, less the hips' fixed ones) so that the samples' 50, 80
   /// and 95 % intervals cover their share per step (FitScaleMixture); false: Gaussian samples.

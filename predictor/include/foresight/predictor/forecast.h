@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <random>
 #include <span>
 #include <vector>
@@ -116,11 +117,14 @@ class MotionPredictor {
   int num_output_frames() const { return model_.window.num_output_frames; }
   int num_groups() const { return model_.norm.num_groups(); }
 
-  /// Forecast from the last H archive frames (99 x H, 25 Hz, oldest first).
+  /// Forecast from the last H archive frames (99 x H, 25 Hz, oldest first), with the
+  /// calibration of their observed body activity's bin (CalcBodyActivity) when it has bins.
   /// @throws std::invalid_argument if past_values is not 99 x H.
   Forecast CalcForecast(const Eigen::Ref<const Eigen::MatrixXd>& past_values) const;
-  /// Forecast from normalised group inputs (G x H), as the test windows hold them.
-  Forecast CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input) const;
+  /// Forecast from normalised group inputs (G x H), as the test windows hold them, with the
+  /// calibration of the bin of `activity` [m/s] (NaN: the pooled factors).
+  Forecast CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input,
+                                  double activity = std::numeric_limits<double>::quiet_NaN()) const;
 
   /// N draws of group g's F future values (representation units): (N x F), row n a draw.
   /// @throws std::invalid_argument if g is out of range or the options are invalid.

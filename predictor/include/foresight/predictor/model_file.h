@@ -26,10 +26,11 @@
 
 namespace foresight {
 
-/// Version 4: the root's variance model may carry speed bins (RootModel::noise_bin_edges).
-/// Version 3 files (no bins), version 2 (no scale mixture) and version 1 (body model only, no
-/// calibration) still load.
-inline constexpr std::uint32_t kModelFormatVersion = 4;
+/// Version 5: the calibration may carry feature factors and sample tails per activity bin
+/// (ModelCalibration::activity_feature_scale, activity_scale_mixture). Version 4 files (the
+/// root's speed bins, RootModel::noise_bin_edges), version 3 (no speed bins), version 2 (no
+/// scale mixture) and version 1 (body model only, no calibration) still load.
+inline constexpr std::uint32_t kModelFormatVersion = 5;
 inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Where a model came from: enough to reproduce it and to say in every report what it saw.
@@ -110,6 +111,12 @@ struct ModelCalibration {
   /// that sample); the Gaussian consumers (CalcOccupancyLinearized, the forecast's marginal
   /// variance) see feature_scale only.
   ScaleMixture scale_mixture;
+  /// Activity-conditioned feature factors and tails (B x F and B, with activity_edges; empty:
+  /// the pooled feature_scale and scale_mixture serve every window). A person standing still
+  /// and one waving differ most in how far the body goes, which one factor per step cannot
+  /// tell apart; the position factors above are fitted on top of these.
+  std::vector<std::vector<double>> activity_feature_scale;
+  std::vector<ScaleMixture> activity_scale_mixture;
   std::string fitted_on;  ///< what the factors were fitted on, for reports
   bool empty() const { return feature_scale.empty() && position_scale.empty(); }
   /// The position factors (F values, or none) for a window of this activity [m/s]: its bin's
@@ -119,6 +126,11 @@ struct ModelCalibration {
   /// The factors for a frozen root: its bin's (or pooled) frozen factors when there are some,
   /// else PositionScale(activity).
   std::span<const double> PositionScale(double activity, bool frozen_root) const;
+  /// The feature factors (F values, or none) and the tails for a window of this activity: its
+  /// bin's when there are activity_feature_scale (activity_scale_mixture) and the activity is
+  /// finite, else feature_scale (scale_mixture).
+  std::span<const double> FeatureScale(double activity) const;
+  const ScaleMixture& Mixture(double activity) const;
   /// The bin of activity (0 .. B - 1), or -1 without bins or for a non-finite activity.
   int ActivityBin(double activity) const;
 };
