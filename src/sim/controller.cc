@@ -78,6 +78,9 @@ bool PredictiveOptions::IsValid(std::string* error) const {
   if (!in(reroute_min_gain, 0.0, 1.0)) {
     return fail("reroute_min_gain", reroute_min_gain, "in [0, 1]");
   }
+  if (!(in(reroute_clear_time, 0.0, 2.0) && reroute_clear_time > 0.0)) {
+    return fail("reroute_clear_time", reroute_clear_time, "in (0, 2]");
+  }
   if (!in(reroute_min_interval, 0.0, 100.0)) {
     return fail("reroute_min_interval", reroute_min_interval, "in [0, 100]");
   }
@@ -408,13 +411,23 @@ class PredictiveController final : public SafetyController {
     // reroute_alpha for reroute_delay. (Safety.md names alpha_pred; with a short check horizon
     // the plan check sees a blocked path only shortly before it, while the guard already holds
     // the robot back: what matters is that the robot is held, whichever term holds it.)
+    // Or (5's second trigger) as soon as the plan is slowed by a conflict expected to outlast
+    // reroute_clear_time: a detour is then tried while the robot is still clear of the region,
+    // not only once it is held at its edge, where every candidate from there conflicts at once.
     const double alpha_held = std::min(alpha_current, out.alpha_pred);
     low_pred_time_ = alpha_held < p.reroute_alpha ? low_pred_time_ + input.dt : 0.0;
-    if (low_pred_time_ == 0.0) conflict_candidates_ = 0;
-    if (p.reroute && low_pred_time_ >= p.reroute_delay - kTimeSlack &&
-        conflict_candidates_ < p.reroute_max_candidates &&
+    // One conflict: until the plan passes at full speed and the robot is not held.
+    if (scale.full.pass && low_pred_time_ == 0.0) conflict_candidates_ = 0;
+    if (p.reroute && conflict_candidates_ < p.reroute_max_candidates &&
         input.t - last_reroute_ >= p.reroute_min_interval - kTimeSlack) {
-      TryReroute(input, plan, regions, scale, guard, alpha_held, &out);
+      const bool held = low_pred_time_ >= p.reroute_delay - kTimeSlack;
+      const bool lasting =
+          !held && !scale.full.pass &&
+          !(CalcConflictClearTime(plan, p.reroute_min_alpha, input.t, regions, check_options_,
+                                  p.reroute_clear_time) <= p.reroute_clear_time);
+      if (held || lasting) {
+        TryReroute(input, plan, regions, scale, guard, alpha_held, &out);
+      }
     }
 
     const bool violation = iso ? out.ssm.violation : guard.violation;

@@ -351,4 +351,15 @@ PredictionSpeedScale CalcPredictionSpeedScale(const PlanPreview& plan, double t_
   return scale;
 }
 
+double CalcConflictClearTime(const PlanPreview& plan, double alpha, double t_now,
+                             const RegionTimeline& regions, const PlanCheckOptions& options,
+                             double max_delay) {
+  const double dt = regions.step_dt();
+  const int n = static_cast<int>(std::floor(max_delay / dt + kStepSlack));
+  for (int i = 0; i <= n; ++i) {
+    if (CheckRetimedPlan(plan, alpha, t_now + i * dt, regions, options).pass) return i * dt;
+  }
+  return kInfinity;
+}
+
 }  // namespace foresight::sim

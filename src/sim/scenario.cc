@@ -206,7 +206,7 @@ const std::vector<std::string> kSsmDoubleKeys = {
 const std::vector<std::string> kPredictiveDoubleKeys = {
     "check_horizon", "stop_hold",         "max_prediction_age", "reroute_alpha",
     "reroute_delay", "reroute_min_alpha", "reroute_min_gain",   "reroute_min_interval",
-    "reroute_lift",  "reroute_shift"};
+    "reroute_lift",  "reroute_shift",     "reroute_clear_time"};
 
 std::vector<std::string> ControllerKeys() {
   std::vector<std::string> keys = {
@@ -227,6 +227,7 @@ double* PredictiveField(PredictiveOptions* o, const std::string& key) {
   if (key == "reroute_min_interval") return &o->reroute_min_interval;
   if (key == "reroute_lift") return &o->reroute_lift;
   if (key == "reroute_shift") return &o->reroute_shift;
+  if (key == "reroute_clear_time") return &o->reroute_clear_time;
   if (key == "stop_hold") return &o->stop_hold;
   FORESIGHT_DEMAND(false);
   return nullptr;

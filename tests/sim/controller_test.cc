@@ -782,5 +782,71 @@ TEST(PredictiveControllerTest, ReroutesAroundABlockedPath) {
   EXPECT_GT(with.min_distance_to_hand, 0.0);
 }
 
+// How long a conflict lasts (CalcConflictClearTime): a hand on the path for a while clears when
+// it leaves, not before and not much later; no hand is no conflict, a hand there for good never
+// clears within the look-ahead.
+TEST(PredictiveControllerTest, ConflictClearTimeIsWhenTheHandLeaves) {
+  PandaTask task;
+  const PlanPreview plan(task.trajectory, task.model);
+  const PlanCheckOptions options = PlanCheckOptions::From(SsmOptions{}, PredictiveOptions{});
+  const Vector3d on_path = PlannedTcp(0.05);
+  auto clear_time = [&](double leaves) {
+    const Script hand = [&](double t) -> std::optional<Vector3d> {
+      if (t >= leaves) return std::nullopt;
+      return on_path;
+    };
+    const RegionTimeline regions(ScriptedOccupancy(hand, 0.0), options);
+    return CalcConflictClearTime(plan, 0.6, 0.0, regions, options, 1.0);
+  };
+  EXPECT_EQ(clear_time(0.0), 0.0);  // nobody: the plan passes now
+  EXPECT_EQ(clear_time(10.0), std::numeric_limits<double>::infinity());
+  for (const double leaves : {0.4, 0.8}) {
+    const double t = clear_time(leaves);
+    EXPECT_GT(t, 0.0) << leaves;
+    EXPECT_LE(t, leaves + 0.04 + 1e-9) << leaves;  // the step at or after the hand leaves
+    EXPECT_NEAR(std::remainder(t, 0.04), 0.0, 1e-9) << leaves;  // whole forecast steps
+  }
+  EXPECT_LT(clear_time(0.4), clear_time(0.8));
+}
+
+// 5's second trigger: a conflict expected to outlast reroute_clear_time is worth a detour at
+// once, while the robot is still running; one that clears sooner is waited out, and a detour
+// is tried only once the robot is held.
+TEST(PredictiveControllerTest, ALastingConflictIsReroutedBeforeTheRobotIsHeld) {
+  const Vector3d below = PlannedTcp(0.75) + Vector3d(0.0, 0.0, -0.02);
+  const Script for_good = [&](double t) -> std::optional<Vector3d> {
+    if (t < 0.3) return std::nullopt;
+    return below;
+  };
+  ControllerOptions early = Predictive(true);
+  early.predictive.reroute_alpha = 0.0;  // only the clear-time trigger
+  const ClosedLoopResult r = RunClosedLoop(early, for_good, 6.0);
+  ASSERT_FALSE(r.reroutes.empty());
+  // Tried while the robot still runs (the held trigger is off here), not once it is stopped.
+  const auto step = static_cast<std::size_t>(std::lround(r.reroutes.front().t / 0.01));
+  ASSERT_LT(step, r.states.size());
+  EXPECT_NE(r.states[step], ControllerState::kHold);
+  EXPECT_NE(r.states[step], ControllerState::kProtectiveStop);
+  EXPECT_LT(r.reroutes.front().t, 0.5);
+  // A shorter look-ahead than the conflict's 0.5 s: not "lasting", so no early attempt.
+  const Script briefly = [&](double t) -> std::optional<Vector3d> {
+    if (t < 0.3 || t >= 0.8) return std::nullopt;
+    return below;
+  };
+  ControllerOptions patient = early;
+  patient.predictive.reroute_clear_time = 1.0;
+  const ClosedLoopResult brief = RunClosedLoop(patient, briefly, 3.0);
+  EXPECT_TRUE(brief.reroutes.empty());
+  ControllerOptions impatient = early;
+  impatient.predictive.reroute_clear_time = 0.08;
+  EXPECT_FALSE(RunClosedLoop(impatient, briefly, 3.0).reroutes.empty());
+  // The option is checked.
+  PredictiveOptions bad;
+  bad.reroute_clear_time = 0.0;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("reroute_clear_time"));
+}
+
 }  // namespace
 }  // namespace foresight::sim

@@ -46,7 +46,7 @@ const std::string kControllerKeys =
     "human_uncertainty, robot_uncertainty, contact_speed_max, alpha_increase_rate, resume_delay, "
     "resume_margin, resume_alpha, check_horizon, stop_hold, max_prediction_age, reroute_alpha, "
     "reroute_delay, reroute_min_alpha, reroute_min_gain, reroute_min_interval, reroute_lift, "
-    "reroute_shift)";
+    "reroute_shift, reroute_clear_time)";
 
 std::filesystem::path Write(const std::string& text, const std::string& name = "case.yaml") {
   const auto path = CaseDir() / name;

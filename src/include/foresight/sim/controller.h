@@ -101,9 +101,14 @@ struct PredictiveOptions {
   /// steps, 2 frames, not stale; one dropped frame more makes it so.
   double max_prediction_age = 0.08;
   // Reroute (safety.md 5).
-  bool reroute = true;                ///< try detours at all
-  double reroute_alpha = 0.3;         ///< try when alpha_pred < this ...
-  double reroute_delay = 0.2;         ///< ... for at least this long [s]
+  bool reroute = true;         ///< try detours at all
+  double reroute_alpha = 0.3;  ///< try when alpha_pred < this ...
+  double reroute_delay = 0.2;  ///< ... for at least this long [s]
+  /// ... or as soon as the plan is slowed (alpha_pred < 1) and the conflict is expected to
+  /// last longer than this (5's second trigger) [s], (0, 2]: the conflict's expected duration
+  /// is the first delay, in forecast steps up to this, after which the plan from the robot's
+  /// current state would pass 3.4 at reroute_min_alpha (CalcConflictClearTime).
+  double reroute_clear_time = 1.0;
   double reroute_min_alpha = 0.6;     ///< a detour must pass 3.4 at alpha >= this
   double reroute_min_gain = 0.1;      ///< and finish >= 10 % sooner than waiting
   double reroute_min_interval = 1.0;  ///< at most one accepted reroute per this [s]

@@ -178,4 +178,13 @@ PredictionSpeedScale CalcPredictionSpeedScale(const PlanPreview& plan, double t_
                                               const RegionTimeline& regions,
                                               const PlanCheckOptions& options);
 
+/// How long a conflict lasts (safety.md 5's "time until the conflict clears") [s]: the smallest
+/// delay d, a whole number of region steps in [0, max_delay], for which the plan re-timed at
+/// alpha from the robot's current state and started at t_now + d passes 3.4; +infinity if none
+/// does. What the robot does until then is not modelled: this says when the way is clear, it is
+/// not a plan.
+double CalcConflictClearTime(const PlanPreview& plan, double alpha, double t_now,
+                             const RegionTimeline& regions, const PlanCheckOptions& options,
+                             double max_delay);
+
 }  // namespace foresight::sim
