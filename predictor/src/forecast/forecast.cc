@@ -111,6 +111,7 @@ Forecast MotionPredictor::CalcForecast(const Eigen::Ref<const Eigen::MatrixXd>& 
                              std::to_string(past_values.cols()) + ", expected 99 x " +
                              std::to_string(H));
   const Eigen::MatrixXd features = EncodeFeatures(model_.norm.representation, past_values);
+  // The activity only where the forecast's own factors depend on it (not the spheres').
   const ModelCalibration& c = model_.calibration;
   const bool binned = !c.activity_feature_scale.empty() || !c.activity_scale_mixture.empty();
   return CalcForecastNormalized(

@@ -214,10 +214,8 @@ json CalibrationToJson(const ModelCalibration& c) {
   json j = {{"feature_scale", c.feature_scale},
             {"position_scale", c.position_scale},
             {"fitted_on", c.fitted_on}};
-  if (!c.activity_position_scale.empty()) {
-    j["activity_edges"] = c.activity_edges;
-    j["activity_position_scale"] = c.activity_position_scale;
-  }
+  if (c.HasActivityBins()) j["activity_edges"] = c.activity_edges;
+  if (!c.activity_position_scale.empty()) j["activity_position_scale"] = c.activity_position_scale;
   if (!c.frozen_position_scale.empty()) {
     j["frozen_position_scale"] = c.frozen_position_scale;
     j["frozen_activity_position_scale"] = c.frozen_activity_position_scale;
@@ -226,12 +224,8 @@ json CalibrationToJson(const ModelCalibration& c) {
     return json{{"weight", m.weight}, {"narrow", m.narrow}, {"wide", m.wide}};
   };
   if (!c.scale_mixture.empty()) j["scale_mixture"] = mixture(c.scale_mixture);
-  if (!c.activity_feature_scale.empty()) {
-    j["activity_edges"] = c.activity_edges;
-    j["activity_feature_scale"] = c.activity_feature_scale;
-  }
+  if (!c.activity_feature_scale.empty()) j["activity_feature_scale"] = c.activity_feature_scale;
   if (!c.activity_scale_mixture.empty()) {
-    j["activity_edges"] = c.activity_edges;
     json bins = json::array();
     for (const ScaleMixture& m : c.activity_scale_mixture) bins.push_back(mixture(m));
     j["activity_scale_mixture"] = bins;
@@ -245,9 +239,12 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
   c.feature_scale = Get<std::vector<double>>(j, "feature_scale", path, w);
   c.position_scale = Get<std::vector<double>>(j, "position_scale", path, w);
   c.fitted_on = Get<std::string>(j, "fitted_on", path, w);
-  // Optional: files written before the activity bins have none.
-  if (j.contains("activity_position_scale")) {
+  // Optional: files written before the activity bins have none; every binned table needs them.
+  if (j.contains("activity_edges") || j.contains("activity_position_scale") ||
+      j.contains("activity_feature_scale") || j.contains("activity_scale_mixture")) {
     c.activity_edges = Get<std::vector<double>>(j, "activity_edges", path, w);
+  }
+  if (j.contains("activity_position_scale")) {
     c.activity_position_scale =
         Get<std::vector<std::vector<double>>>(j, "activity_position_scale", path, w);
   }
@@ -269,9 +266,6 @@ ModelCalibration CalibrationFromJson(const json& j, const std::filesystem::path&
     c.scale_mixture = mixture(j["scale_mixture"], "calibration.scale_mixture");
   }
   // Optional: files before version 5 have neither.
-  if (j.contains("activity_edges")) {
-    c.activity_edges = Get<std::vector<double>>(j, "activity_edges", path, w);
-  }
   if (j.contains("activity_feature_scale")) {
     c.activity_feature_scale =
         Get<std::vector<std::vector<double>>>(j, "activity_feature_scale", path, w);
@@ -373,9 +367,7 @@ std::uint32_t Crc32(std::string_view bytes) {
 }  // namespace
 
 int ModelCalibration::ActivityBin(double activity) const {
-  const bool binned = !activity_position_scale.empty() || !activity_feature_scale.empty() ||
-                      !activity_scale_mixture.empty();
-  if (!binned || !std::isfinite(activity)) return -1;
+  if (!HasActivityBins() || !std::isfinite(activity)) return -1;
   return static_cast<int>(std::upper_bound(activity_edges.begin(), activity_edges.end(), activity) -
                           activity_edges.begin());
 }
@@ -466,15 +458,15 @@ bool PredictorModel::IsValid(std::string* error) const {
   }
   const auto& feature_bins = calibration.activity_feature_scale;
   const auto& mixture_bins = calibration.activity_scale_mixture;
-  if (e.empty() && !feature_bins.empty() && edges.size() + 1 != feature_bins.size()) {
-    e = "PredictorModel: calibration has " + std::to_string(feature_bins.size()) +
-        " activity_feature_scale bins for " + std::to_string(edges.size()) + " activity_edges";
-  }
-  if (e.empty() && !mixture_bins.empty() && edges.size() + 1 != mixture_bins.size()) {
-    e = "PredictorModel: calibration has " + std::to_string(mixture_bins.size()) +
-        " activity_scale_mixture bins for " + std::to_string(edges.size()) + " activity_edges";
-  }
-  if (e.empty() && bins.empty() && feature_bins.empty() && mixture_bins.empty() && !edges.empty()) {
+  auto bins_match_edges = [&](std::size_t n, const char* name) {
+    if (e.empty() && n > 0 && edges.size() + 1 != n) {
+      e = "PredictorModel: calibration has " + std::to_string(n) + " " + name + " bins for " +
+          std::to_string(edges.size()) + " activity_edges";
+    }
+  };
+  bins_match_edges(feature_bins.size(), "activity_feature_scale");
+  bins_match_edges(mixture_bins.size(), "activity_scale_mixture");
+  if (e.empty() && !calibration.HasActivityBins() && !edges.empty()) {
     e = "PredictorModel: calibration.activity_edges without activity_position_scale";
   }
   for (std::size_t b = 0; e.empty() && b < feature_bins.size(); ++b) {

@@ -131,6 +131,11 @@ struct ModelCalibration {
   /// finite, else feature_scale (scale_mixture).
   std::span<const double> FeatureScale(double activity) const;
   const ScaleMixture& Mixture(double activity) const;
+  /// Whether any factors are per activity bin (and so activity_edges is needed).
+  bool HasActivityBins() const {
+    return !activity_position_scale.empty() || !activity_feature_scale.empty() ||
+           !activity_scale_mixture.empty();
+  }
   /// The bin of activity (0 .. B - 1), or -1 without bins or for a non-finite activity.
   int ActivityBin(double activity) const;
 };
