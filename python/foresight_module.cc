@@ -269,9 +269,10 @@ void BindPredictor(py::module_& m) {
                        "diag(noise_var[:, g])). Its arrays are read-only views.")
       .def_readonly("num_groups", &Forecast::num_groups)
       .def_readonly("num_steps", &Forecast::num_steps, "F")
-      .def_readonly("num_latents", &Forecast::num_latents, "L")
+      .def_readonly("num_factors", &Forecast::num_factors,
+                    "K: psi's columns per group (the latents L, then the noise rank r)")
       .def_readonly("mean", &Forecast::mean, "(F, G) predictive mean")
-      .def_readonly("psi", &Forecast::psi, "(F, L G) group g's low-rank factor in [gL, gL + L)")
+      .def_readonly("psi", &Forecast::psi, "(F, K G) group g's low-rank factor in [gK, gK + K)")
       .def_readonly("noise_var", &Forecast::noise_var, "(F, G) the diagonal part")
       .def(
           "covariance",

@@ -73,11 +73,14 @@ void RunModelInfo(const std::string& path, bool json) {
     return;
   }
   std::printf("model %s\n", path.c_str());
-  std::printf("  %d groups (%s), H = %d, F = %d, L = %d, M = %d, kernel %s, %s inducing inputs\n",
-              model.params.num_groups(), RepresentationToString(model.norm.representation).c_str(),
-              c.input_size, c.output_size, c.num_latents, c.num_inducing,
-              out["kernel"].get<std::string>().c_str(),
-              c.shared_inducing ? "shared" : "per-latent");
+  std::printf(
+      "  %d groups (%s), H = %d, F = %d, L = %d, M = %d, kernel %s, %s inducing inputs, noise "
+      "%s%s\n",
+      model.params.num_groups(), RepresentationToString(model.norm.representation).c_str(),
+      c.input_size, c.output_size, c.num_latents, c.num_inducing,
+      out["kernel"].get<std::string>().c_str(), c.shared_inducing ? "shared" : "per-latent",
+      out["noise"].get<std::string>().c_str(),
+      c.noise_rank > 0 ? (" (rank " + std::to_string(c.noise_rank) + ")").c_str() : "");
   std::printf("  parameters: %lld as GPyTorch counts them (%.3f M)\n",
               static_cast<long long>(model.params.CountGpytorchParameters()),
               model.params.CountGpytorchParameters() / 1e6);

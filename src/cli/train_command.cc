@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <set>
 #include <span>
@@ -64,6 +65,7 @@ struct TrainCommandOptions {
   bool no_linear = false;
   bool per_latent_inducing = false;
   std::string noise = "shared";
+  int noise_rank = 24;
   int num_inducing = 25;
   int num_latents = 3;
   bool quiet = false;
@@ -172,6 +174,30 @@ void TrainRoot(const TrainCommandOptions& o, const MotionSet& set,
   if (!o.quiet && val.size() > 0) PrintRootComparison(RootForecaster(*model->root), val);
 }
 
+// --noise low_rank: the correlated noise fitted to a body trained with per-step noise, and the
+// validation NLL before and after.
+void FitNoise(const TrainCommandOptions& o, const PreparedTrainingData& prepared, int threads,
+              GpParameters* params) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::int64_t> val_windows(prepared.val.num_windows());
+  for (std::size_t i = 0; i < val_windows.size(); ++i)
+    val_windows[i] = static_cast<std::int64_t>(i);
+  const double before = val_windows.empty()
+                            ? std::numeric_limits<double>::quiet_NaN()
+                            : CalcMeanNll(*params, prepared.val, val_windows, threads);
+  *params = FitLowRankNoise(*params, prepared.train, o.noise_rank, threads);
+  if (o.quiet) return;
+  std::printf("train: low-rank noise (rank %d) fitted on %ld windows in %.1f s", o.noise_rank,
+              static_cast<long>(prepared.train.num_windows()),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  if (!val_windows.empty()) {
+    std::printf("; val nll %.5f (per-step noise: %.5f)",
+                CalcMeanNll(*params, prepared.val, val_windows, threads), before);
+  }
+  std::printf("\n");
+  std::fflush(stdout);
+}
+
 // The body model: the batched GP on the protocol's training windows, with its provenance.
 PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, TrainOptions train,
                          const std::filesystem::path& root, const TrainingDataRequest& request,
@@ -217,6 +243,7 @@ PredictorModel TrainBody(const TrainCommandOptions& o, const GpConfig& config, T
   if (summary.status == TrainStatus::kFailed) {
     throw std::runtime_error("training failed: " + summary.message);
   }
+  if (o.noise == "low_rank") FitNoise(o, prepared, train.num_threads, &model.params);
 
   model.provenance.protocol = ProtocolToString(protocol);
   model.provenance.training_subjects = prepared.training_subjects;
@@ -397,6 +424,9 @@ void RunTrainCommand(const TrainCommandOptions& o) {
   config.linear_term = !o.no_linear;
   config.shared_inducing = !o.per_latent_inducing;
   config.shared_noise = o.noise == "shared";
+  // low_rank trains the body with per-step noise and fits U after it (TrainBody);
+  // low_rank_joint trains U with the body.
+  config.noise_rank = o.noise == "low_rank_joint" ? o.noise_rank : 0;
   if (!StringToGpKernel(o.kernel, &config.kernel)) {
     throw InputError("--kernel '" + o.kernel + "' is not one of matern32, matern52, rbf");
   }
@@ -434,6 +464,12 @@ void RunTrainCommand(const TrainCommandOptions& o) {
     if (const auto at = command.find(marker); at != std::string::npos) command.resize(at);
     command += marker + o.command_line;
     if (!o.quiet) std::printf("train: body model from %s\n", o.body_from.c_str());
+    if (o.noise == "low_rank" && model.params.config().noise_rank == 0) {
+      // The kept body's own training windows, for its residuals.
+      TrainingDataRequest own = request;
+      own.subjects = model.provenance.training_subjects;
+      FitNoise(o, PrepareTrainingData(root, own), train.num_threads, &model.params);
+    }
   }
   if (!o.no_root || !o.no_calibration) {
     const MotionSet set = Load50HzTrainingSet(root, request, model.provenance.training_subjects);
@@ -497,8 +533,16 @@ void SetupTrainCommand(CLI::App& app) {
   cmd->add_flag("--no-linear", o->no_linear, "Leave out the linear kernel term");
   cmd->add_option("--noise", o->noise,
                   "Likelihood noise: 'shared' (the paper's: per-step sigma_t^2 plus one shared "
-                  "sigma_0^2) or 'per_task' (sigma_t^2 only)")
-      ->check(CLI::IsMember({"shared", "per_task"}))
+                  "sigma_0^2), 'per_task' (sigma_t^2 only), 'low_rank' (sigma_t^2 plus U U^T, a "
+                  "residual correlated over the F steps, U of --noise-rank columns, fitted to "
+                  "the residuals of a body trained with per_task) or 'low_rank_joint' (the same "
+                  "noise trained with the body)")
+      ->check(CLI::IsMember({"shared", "per_task", "low_rank", "low_rank_joint"}))
+      ->capture_default_str();
+  cmd->add_option("--noise-rank", o->noise_rank,
+                  "Columns r of the low-rank noise factor U (with --noise low_rank or "
+                  "low_rank_joint)")
+      ->check(CLI::Range(1, 50))
       ->capture_default_str();
   cmd->add_flag("--per-latent-inducing", o->per_latent_inducing,
                 "One set of inducing inputs per latent (default: shared)");

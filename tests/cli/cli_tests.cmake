@@ -242,6 +242,21 @@ foresight_cli_test(cli_train_slice RC 0
   CMD train --subjects S1 --actions walking --epochs 1 --minibatch 1024 --inducing 8
       --val-from none --out ${_scratch}/slice.fsgp
   EXPECT "epoch +1 " "train: wrote .*slice.fsgp")
+# The low-rank noise model (issue 10): trains, is written with its rank, and info names it.
+foresight_cli_test(cli_train_slice_low_rank RC 0
+  CMD train --subjects S1 --actions walking --epochs 1 --minibatch 1024 --inducing 8
+      --val-from train --noise low_rank --noise-rank 2 --no-root --no-calibration
+      --out ${_scratch}/slice_low_rank.fsgp
+  EXPECT "epoch +1 .*val nll"
+         "train: low-rank noise \\(rank 2\\) fitted on [0-9]+ windows in .* s; val nll -?[0-9.]+ \\(per-step noise: -?[0-9.]+\\)"
+         "train: wrote .*slice_low_rank.fsgp")
+foresight_cli_test(cli_info_low_rank RC 0
+  CMD info --model ${_scratch}/slice_low_rank.fsgp
+  EXPECT "noise low_rank \\(rank 2\\)")
+set_tests_properties(cli_info_low_rank PROPERTIES DEPENDS cli_train_slice_low_rank)
+foresight_cli_test(cli_train_noise_rank_out_of_range RC 105
+  CMD train --noise low_rank --noise-rank 0 --out ${_scratch}/never.fsgp
+  EXPECT "--noise-rank: Value 0 not in range")
 
 # p1g (issue 10): P1's windows with the root motion kept, on a few windows; and predict --global.
 foresight_cli_test(cli_eval_p1g_quick RC 0

@@ -25,10 +25,12 @@ void RandomizeGpParameters(std::uint64_t seed, GpParameters* params) {
     v.rho_t().setConstant(-3.0);
     v.rho_0() = -4.0;
     for (int l = 0; l < config.num_latents; ++l) v.C(l) *= 0.3;
+    v.U() = Eigen::MatrixXd::NullaryExpr(config.output_size, config.noise_rank,
+                                         [&] { return 0.15 * normal(rng); });
   }
 }
 
-PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed) {
+PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed, int noise_rank) {
   MotionSet set;
   set.motions.push_back(DownsampleTo25Hz(ReadMotion(DataRoot(), SequenceId{"S1", "walking", 1})));
   PredictorModel model;
@@ -38,6 +40,7 @@ PredictorModel MakeRandomModel(int H, int F, std::uint64_t seed) {
   config.input_size = H;
   config.output_size = F;
   config.num_inducing = 8;
+  config.noise_rank = noise_rank;
   model.params = GpParameters(config, model.norm.num_groups());
   RandomizeGpParameters(seed, &model.params);
   model.provenance.training_subjects = {"S1"};

@@ -50,7 +50,7 @@ class FeatureKinematics {
 
 Eigen::MatrixXd Forecast::CalcCovariance(int g) const {
   FORESIGHT_THROW_UNLESS(g >= 0 && g < num_groups, "group " + std::to_string(g));
-  const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_latents, num_latents);
+  const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_factors, num_factors);
   // One triangle, mirrored: a plain GEMM with FMA need not give a bit-symmetric result.
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(num_steps, num_steps);
   cov.selfadjointView<Eigen::Lower>().rankUpdate(P);
@@ -62,7 +62,7 @@ Eigen::MatrixXd Forecast::CalcCovariance(int g) const {
 Eigen::MatrixXd Forecast::CalcMarginalVariance() const {
   Eigen::MatrixXd var(num_steps, num_groups);
   for (int g = 0; g < num_groups; ++g) {
-    const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_latents, num_latents);
+    const auto P = psi.middleCols(static_cast<Eigen::Index>(g) * num_factors, num_factors);
     var.col(g) = P.rowwise().squaredNorm() + noise_var.col(g);
   }
   return var;
@@ -122,7 +122,8 @@ Forecast MotionPredictor::CalcForecast(const Eigen::Ref<const Eigen::MatrixXd>& 
 Forecast MotionPredictor::CalcForecastNormalized(const Eigen::Ref<const Eigen::MatrixXd>& input,
                                                  double activity) const {
   const GpConfig& config = gp_.config();
-  const int G = num_groups(), H = config.input_size, F = config.output_size, L = config.num_latents;
+  const int G = num_groups(), H = config.input_size, F = config.output_size, L = config.num_latents,
+            K = L + config.noise_rank;
   FORESIGHT_THROW_UNLESS(input.rows() == G && input.cols() == H,
                          "input is " + std::to_string(input.rows()) + " x " +
                              std::to_string(input.cols()) + ", expected " + std::to_string(G) +
@@ -130,9 +131,9 @@ Forecast MotionPredictor::CalcForecastNormalized(const Eigen::Ref<const Eigen::M
   Forecast f;
   f.num_groups = G;
   f.num_steps = F;
-  f.num_latents = L;
+  f.num_factors = K;
   f.mean.resize(F, G);
-  f.psi.resize(F, static_cast<Eigen::Index>(L) * G);
+  f.psi.resize(F, static_cast<Eigen::Index>(K) * G);
   f.noise_var.resize(F, G);
   GpPrediction p(config);
   Eigen::VectorXd x(H);
@@ -142,7 +143,8 @@ Forecast MotionPredictor::CalcForecastNormalized(const Eigen::Ref<const Eigen::M
     // De-normalise: feature = mean_g + std_g z.
     const double s = model_.norm.std(g);
     f.mean.col(g) = model_.norm.mean(g) + s * p.mean.array();
-    f.psi.middleCols(static_cast<Eigen::Index>(g) * L, L) = s * p.psi;
+    f.psi.middleCols(static_cast<Eigen::Index>(g) * K, L) = s * p.psi;
+    f.psi.middleCols(static_cast<Eigen::Index>(g) * K + L, K - L) = s * p.noise_factor;
     f.noise_var.col(g) = (s * s) * (p.noise_var.array() + p.jitter_y);
   }
   // The model's per-step calibration scales every group's standard deviation at step k.
@@ -168,7 +170,7 @@ class StepSampler {
  public:
   StepSampler(const Forecast& forecast, const SamplingOptions& options)
       : f_(forecast), options_(Validated(options)), rng_(options.seed) {
-    const int F = f_.num_steps, L = f_.num_latents, G = f_.num_groups;
+    const int F = f_.num_steps, L = f_.num_factors, G = f_.num_groups;
     sd_.resize(F, G);
     for (int g = 0; g < G; ++g) {
       const auto P = f_.psi.middleCols(static_cast<Eigen::Index>(g) * L, L);
@@ -198,7 +200,7 @@ class StepSampler {
   void Draw(int t, Eigen::MatrixXd* out) {
     FORESIGHT_DEMAND(t == next_step_ && t < f_.num_steps);
     ++next_step_;
-    const int L = f_.num_latents, G = f_.num_groups;
+    const int L = f_.num_factors, G = f_.num_groups;
     out->resize(options_.num_samples, G);
     rng_.Fill(out->data(), out->size());
     for (int g = 0; g < G; ++g) {

@@ -35,6 +35,7 @@ json ConfigToJson(const GpConfig& c) {
           {"shared_inducing", c.shared_inducing},
           {"whitened", c.whitened},
           {"shared_noise", c.shared_noise},
+          {"noise_rank", c.noise_rank},
           {"jitter_u", c.jitter_u},
           {"jitter_f", c.jitter_f},
           {"jitter_y", c.jitter_y},
@@ -131,6 +132,8 @@ GpConfig ConfigFromJson(const json& j, const std::filesystem::path& path) {
   c.whitened = Get<bool>(j, "whitened", path, "config");
   // Files before the option have the paper's shared noise.
   if (j.contains("shared_noise")) c.shared_noise = Get<bool>(j, "shared_noise", path, "config");
+  // Files before version 6 have diagonal noise.
+  if (j.contains("noise_rank")) c.noise_rank = Get<int>(j, "noise_rank", path, "config");
   c.jitter_u = Get<double>(j, "jitter_u", path, "config");
   c.jitter_f = Get<double>(j, "jitter_f", path, "config");
   c.jitter_y = Get<double>(j, "jitter_y", path, "config");

@@ -23,6 +23,10 @@ nlohmann::json MakeModelInfoJson(const PredictorModel& model, const std::string&
       {"kernel", GpKernelToString(c.kernel) + (c.linear_term ? " + linear" : "")},
       {"shared_inducing", c.shared_inducing},
       {"whitened", c.whitened},
+      // train --noise's names: shared, per_task, low_rank (per-step noise plus U Uᵀ).
+      {"noise", c.noise_rank > 0 ? (c.shared_noise ? "shared+low_rank" : "low_rank")
+                                 : (c.shared_noise ? "shared" : "per_task")},
+      {"noise_rank", c.noise_rank},
       {"num_parameters_gpytorch", model.params.CountGpytorchParameters()},
       {"num_stored_doubles", model.params.data().size()},
       {"protocol", p.protocol},

@@ -141,10 +141,12 @@ RootForecaster::RootForecaster(RootModel model)
 Forecast RootForecaster::CalcGpForecast(const RootInput& input) const {
   const GpConfig& config = gp_.config();
   const int F = config.output_size, L = config.num_latents;
+  // The root's predictive noise is its variance model's, never the GP's likelihood.
+  FORESIGHT_THROW_UNLESS(config.noise_rank == 0, "a root GP with low-rank noise");
   Forecast f;
   f.num_groups = kNumRootComponents;
   f.num_steps = F;
-  f.num_latents = L;
+  f.num_factors = L;
   f.mean.resize(F, kNumRootComponents);
   f.psi.resize(F, static_cast<Eigen::Index>(L) * kNumRootComponents);
   f.noise_var.resize(F, kNumRootComponents);

@@ -38,6 +38,10 @@ GpWorkspace::GpWorkspace(const GpConfig& config, int max_batch_in) : max_batch(m
   h = MatrixXd::Zero(M, L);
   x_sqnorm = VectorXd::Zero(B);
   tau = VectorXd::Zero(F);
+  const Index F_noise = config.noise_rank > 0 ? F : 0;
+  for (auto* v : {&noise_cov, &noise_prec, &noise_grad}) *v = MatrixXd::Zero(F_noise, F_noise);
+  w_prec = MatrixXd::Zero(config.noise_rank > 0 ? L : 0, F_noise);
+  latent_var_sum = VectorXd::Zero(L);
   tmp_b = VectorXd::Zero(B);
   tmp_m = VectorXd::Zero(M);
   tmp_m2 = VectorXd::Zero(M);
@@ -257,14 +261,60 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
   task_var.array() += config.jitter_y;
   auto resid = ws->resid.leftCols(B);
   resid = Y - task_mean;
-  double ell_sum = 0.0;
-  const double log2pi = std::log(2.0 * std::numbers::pi);
+  auto mu_bar = ws->mu_bar.leftCols(B);
+  auto W_bar = gv.W();
   auto tau_bar = gv.rho_t();  // holds τ̄ first, converted to ρ̄ below
-  for (Index t = 0; t < F; ++t) {
-    const double tau = ws->tau(t);
-    const double sq = resid.row(t).squaredNorm() + task_var.row(t).sum();
-    ell_sum += -0.5 * static_cast<double>(B) * (log2pi + std::log(tau)) - sq / (2.0 * tau);
-    tau_bar(t) = -0.5 * kappa * (static_cast<double>(B) / tau - sq / (tau * tau));
+  const double log2pi = std::log(2.0 * std::numbers::pi);
+  const bool low_rank = config.noise_rank > 0;
+  double ell_sum = 0.0;
+  if (!low_rank) {
+    for (Index t = 0; t < F; ++t) {
+      const double tau = ws->tau(t);
+      const double sq = resid.row(t).squaredNorm() + task_var.row(t).sum();
+      ell_sum += -0.5 * static_cast<double>(B) * (log2pi + std::log(tau)) - sq / (2.0 * tau);
+      tau_bar(t) = -0.5 * kappa * (static_cast<double>(B) / tau - sq / (tau * tau));
+    }
+  } else {
+    // Σ = diag(τ) + U Uᵀ. With the latents independent under q,
+    //   Σ_n ELL_n = −½ [B (F log 2π + log|Σ|) + tr(Σ⁻¹ S)],
+    //   S = Σ_n r_n r_nᵀ + Wᵀ diag(Σ_n σ²_ln) W + B ε_y I,
+    // and ∂/∂Σ = −½ (B Σ⁻¹ − Σ⁻¹ S Σ⁻¹): the diagonal case with Σ⁻¹ for diag(1/τ).
+    const auto U = v.U();
+    MatrixXd& Sigma = ws->noise_cov;
+    Sigma.setZero();
+    Sigma.selfadjointView<Lower>().rankUpdate(U);
+    Sigma.triangularView<Eigen::StrictlyUpper>() = Sigma.transpose();
+    Sigma.diagonal() += ws->tau;
+    MatrixXd& Prec = ws->noise_prec;
+    Prec = Sigma;
+    const int tries = CholeskyInPlace(Prec, ws->noise_grad, config.cholesky_retry_jitter,
+                                      config.cholesky_max_retries);
+    if (tries < 0) {
+      status.ok = false;
+      status.message = "the noise covariance diag(tau) + U U^T is not positive definite";
+      return status;
+    }
+    status.cholesky_retries += tries > 0 ? 1 : 0;
+    const double log_det = 2.0 * Prec.diagonal().array().log().sum();
+    ws->noise_grad.setIdentity();  // Σ⁻¹ = L⁻ᵀ L⁻¹
+    Prec.triangularView<Lower>().solveInPlace(ws->noise_grad);
+    Prec.noalias() = ws->noise_grad.transpose() * ws->noise_grad;
+    mu_bar.noalias() = Prec * resid;  // Σ⁻¹ r_n (κ applied below)
+    ws->w_prec.noalias() = W * Prec;
+    Eigen::VectorXd& var_sum = ws->latent_var_sum;
+    var_sum = latent_var.rowwise().sum();
+    const double quad = DotAll(resid, mu_bar) + DotAll(var_sum.asDiagonal() * ws->w_prec, W) +
+                        static_cast<double>(B) * config.jitter_y * Prec.trace();
+    ell_sum = -0.5 * (static_cast<double>(B) * (static_cast<double>(F) * log2pi + log_det) + quad);
+    // Σ⁻¹ S Σ⁻¹ = (Σ⁻¹R)(Σ⁻¹R)ᵀ + (WΣ⁻¹)ᵀ diag(var_sum) (WΣ⁻¹) + B ε_y Σ⁻².
+    MatrixXd& G = ws->noise_grad;
+    G.noalias() = mu_bar * mu_bar.transpose();
+    G.noalias() += ws->w_prec.transpose() * var_sum.asDiagonal() * ws->w_prec;
+    G.noalias() += (static_cast<double>(B) * config.jitter_y) * Prec * Prec;
+    G -= static_cast<double>(B) * Prec;
+    G *= 0.5 * kappa;  // G = ∂(κ Σ ELL)/∂Σ
+    tau_bar = G.diagonal();
+    gv.U().noalias() = 2.0 * G * U;
   }
   ws->ell = ell_sum;
   const double elbo = kappa * ell_sum - kl_sum;
@@ -275,16 +325,22 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
   }
 
   // ---- Backward: task level.
-  auto mu_bar = ws->mu_bar.leftCols(B);
-  mu_bar = resid;
-  for (Index t = 0; t < F; ++t) mu_bar.row(t) *= kappa / ws->tau(t);
   auto mu_bar_latent = ws->mu_bar_latent.leftCols(B);
+  if (!low_rank) {
+    mu_bar = resid;
+    for (Index t = 0; t < F; ++t) mu_bar.row(t) *= kappa / ws->tau(t);
+  } else {
+    mu_bar *= kappa;
+  }
   mu_bar_latent.noalias() = W * mu_bar;
-  auto W_bar = gv.W();
   W_bar.noalias() = latent_mean * mu_bar.transpose();
   for (Index l = 0; l < L; ++l) {
     const double var_sum = latent_var.row(l).sum();
-    for (Index t = 0; t < F; ++t) W_bar(l, t) -= kappa / ws->tau(t) * W(l, t) * var_sum;
+    if (!low_rank) {
+      for (Index t = 0; t < F; ++t) W_bar(l, t) -= kappa / ws->tau(t) * W(l, t) * var_sum;
+    } else {
+      W_bar.row(l) -= (kappa * var_sum) * ws->w_prec.row(l);
+    }
   }
   double tau_bar_sum = 0.0;
   for (Index t = 0; t < F; ++t) {
@@ -304,8 +360,12 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
       if (config.scaled_linear) lin *= Softplus(v.rho_o()(l));
     }
     const double c = v.c()(l);
-    double P_ll = 0.0;
-    for (Index t = 0; t < F; ++t) P_ll += W(l, t) * W(l, t) / ws->tau(t);
+    double P_ll = 0.0;  // (W Σ⁻¹ Wᵀ)_ll
+    if (!low_rank) {
+      for (Index t = 0; t < F; ++t) P_ll += W(l, t) * W(l, t) / ws->tau(t);
+    } else {
+      P_ll = ws->w_prec.row(l).dot(W.row(l));
+    }
     const double var_bar = -0.5 * kappa * P_ll;  // σ̄²_ln, the same for every n
     const auto C = v.C(static_cast<int>(l));
     const auto m = v.m().col(l);

@@ -46,6 +46,9 @@ bool GpConfig::IsValid(std::string* error) const {
   if (output_size <= 0) return Fail(error, "output_size", output_size, "must be > 0");
   if (num_latents <= 0) return Fail(error, "num_latents", num_latents, "must be > 0");
   if (num_inducing <= 0) return Fail(error, "num_inducing", num_inducing, "must be > 0");
+  if (noise_rank < 0 || noise_rank > output_size) {
+    return Fail(error, "noise_rank", noise_rank, "must be in [0, output_size]");
+  }
   if (!(jitter_u >= 0)) return Fail(error, "jitter_u", jitter_u, "must be >= 0");
   if (!(jitter_f >= 0)) return Fail(error, "jitter_f", jitter_f, "must be >= 0");
   if (!(jitter_y >= 0)) return Fail(error, "jitter_y", jitter_y, "must be >= 0");
@@ -99,6 +102,10 @@ GpLayout::GpLayout(const GpConfig& config) {
   at += F;
   rho_0 = at;
   at += 1;
+  if (config.noise_rank > 0) {
+    noise_u = at;
+    at += F * config.noise_rank;
+  }
   num_hyper = at;
   m = at;
   at += M * L;
@@ -123,6 +130,7 @@ GpHyper CalcGpHyper(const GpConfig& config, const GpConstBlockView& view) {
   const double sigma0 = config.shared_noise ? Softplus(view.rho_0()) + config.noise_floor : 0.0;
   hp.tau =
       view.rho_t().unaryExpr([&](double x) { return Softplus(x) + config.noise_floor + sigma0; });
+  hp.noise_factor = view.U();
   return hp;
 }
 

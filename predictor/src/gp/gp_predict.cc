@@ -23,6 +23,7 @@ GpPrediction::GpPrediction(const GpConfig& config) {
   mean = VectorXd::Zero(F);
   psi = MatrixXd::Zero(F, L);
   noise_var = VectorXd::Zero(F);
+  noise_factor = MatrixXd::Zero(F, config.noise_rank);
   jitter_y = config.jitter_y;
   for (auto* v :
        {&scratch_zx, &scratch_r2, &scratch_k, &scratch_phi, &scratch_chi, &scratch_omega_k}) {
@@ -41,19 +42,27 @@ MatrixXd GpPrediction::CovF() const {
 
 MatrixXd GpPrediction::CovY() const {
   MatrixXd cov = CovF();
+  if (noise_factor.cols() > 0) {
+    MatrixXd low_rank = MatrixXd::Zero(cov.rows(), cov.cols());
+    low_rank.selfadjointView<Eigen::Lower>().rankUpdate(noise_factor);
+    low_rank.triangularView<Eigen::StrictlyUpper>() = low_rank.transpose();
+    cov += low_rank;
+  }
   cov.diagonal() += noise_var;
   return cov;
 }
 
 double GpPrediction::LogDensity(const Eigen::Ref<const VectorXd>& y) const {
-  const Index F = mean.size(), L = psi.cols();
+  const Index F = mean.size();
   FORESIGHT_THROW_UNLESS(y.size() == F, "y has size " + std::to_string(y.size()));
   const VectorXd d_inv = (noise_var.array() + jitter_y).inverse();
   const VectorXd r = y - mean;
-  MatrixXd K = MatrixXd::Identity(L, L);
-  K.noalias() += psi.transpose() * d_inv.asDiagonal() * psi;
+  MatrixXd P(F, psi.cols() + noise_factor.cols());  // the whole low-rank part [psi, U]
+  P << psi, noise_factor;
+  MatrixXd K = MatrixXd::Identity(P.cols(), P.cols());
+  K.noalias() += P.transpose() * d_inv.asDiagonal() * P;
   Eigen::LLT<MatrixXd> llt(K);
-  const VectorXd u = psi.transpose() * d_inv.cwiseProduct(r);
+  const VectorXd u = P.transpose() * d_inv.cwiseProduct(r);
   const double quad = r.dot(d_inv.cwiseProduct(r)) - u.dot(llt.solve(u));
   const double log_det = -d_inv.array().log().sum() +
                          2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
@@ -65,6 +74,9 @@ void GpPrediction::Sample(std::mt19937_64* rng, bool with_noise, Eigen::Ref<Vect
   const Index F = mean.size(), L = psi.cols();
   out = mean;
   for (Index l = 0; l < L; ++l) out += normal(*rng) * psi.col(l);
+  if (with_noise) {
+    for (Index j = 0; j < noise_factor.cols(); ++j) out += normal(*rng) * noise_factor.col(j);
+  }
   for (Index t = 0; t < F; ++t) {
     const double var = jitter_y + (with_noise ? noise_var(t) : 0.0);
     out(t) += std::sqrt(var) * normal(*rng);
@@ -75,7 +87,8 @@ void GpPrediction::SampleIndependent(std::mt19937_64* rng, Eigen::Ref<VectorXd> 
   std::normal_distribution<double> normal;
   const Index F = mean.size();
   for (Index t = 0; t < F; ++t) {
-    const double var = psi.row(t).squaredNorm() + jitter_y + noise_var(t);
+    const double var =
+        psi.row(t).squaredNorm() + noise_factor.row(t).squaredNorm() + jitter_y + noise_var(t);
     out(t) = mean(t) + std::sqrt(var) * normal(*rng);
   }
 }
@@ -100,6 +113,7 @@ GpPredictor::GpPredictor(const GpParameters& params)
     G.linear = hp.linear;
     G.W = v.W();
     G.tau = hp.tau;
+    G.U = hp.noise_factor;
     G.beta.resize(M, L);
     G.omega.assign(L, MatrixXd::Zero(M, M));
     for (Index l = 0; l < L; ++l) {
@@ -171,6 +185,7 @@ void GpPredictor::Predict(int g, const Eigen::Ref<const VectorXd>& x, GpPredicti
   out->mean.noalias() = G.W.transpose() * out->latent_mean;
   out->psi = G.W.transpose() * out->latent_var.cwiseSqrt().asDiagonal();
   out->noise_var = G.tau;
+  out->noise_factor = G.U;
   out->jitter_y = config_.jitter_y;
 }
 

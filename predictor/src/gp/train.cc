@@ -24,6 +24,10 @@ using Eigen::VectorXd;
 
 namespace {
 
+// The low-rank noise factor's initial amplitude in normalised units: sp(0) = 0.69 is the initial
+// per-step noise, so the correlated part starts at a few percent of it.
+constexpr double kInitialNoiseFactor = 0.2;
+
 template <typename T>
 bool Fail(std::string* error, const char* type, const char* field, T value,
           const char* constraint) {
@@ -197,6 +201,15 @@ void InitializeGpParameters(const TrainOptions& options, const GpTrainingData& d
             CholeskyWithRetries(K, config.cholesky_retry_jitter, config.cholesky_max_retries) >= 0);
         v.C(l) = K;
         v.m().col(l).setZero();
+      }
+    }
+    // U = 0 is a saddle (its gradient 2 (∂ℒ/∂Σ) U vanishes), so the low-rank noise starts from
+    // smooth cosines over the steps: a constant (what the shared σ_0² would be), then one and
+    // more half-waves. Deterministic, and the draws above stay those of the diagonal model.
+    auto U = v.U();
+    for (int j = 0; j < U.cols(); ++j) {
+      for (int t = 0; t < F; ++t) {
+        U(t, j) = kInitialNoiseFactor * std::cos(std::numbers::pi * j * (t + 0.5) / F);
       }
     }
   }

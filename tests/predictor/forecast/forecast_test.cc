@@ -36,27 +36,32 @@ Eigen::MatrixXd PastValues(int start) {
 }
 
 TEST(ModelFileTest, RoundTripIsBitIdentical) {
-  const PredictorModel model = testing::MakeRandomModel();
-  const auto path = testing::ScratchDir() / "model.fsgp";
-  SavePredictorModel(model, path);
-  const PredictorModel loaded = LoadPredictorModel(path);
-  ASSERT_EQ(loaded.params.data().size(), model.params.data().size());
-  EXPECT_EQ(std::memcmp(loaded.params.data().data(), model.params.data().data(),
-                        sizeof(double) * model.params.data().size()),
-            0);
-  EXPECT_EQ(loaded.norm.active, model.norm.active);
-  EXPECT_EQ(loaded.norm.mean, model.norm.mean);
-  EXPECT_EQ(loaded.norm.std, model.norm.std);
-  EXPECT_EQ(loaded.norm.feature_mean, model.norm.feature_mean);
-  EXPECT_EQ(loaded.provenance.training_files, model.provenance.training_files);
-  EXPECT_EQ(loaded.params.config().num_inducing, 8);
+  for (int noise_rank : {0, 3}) {
+    SCOPED_TRACE("noise rank " + std::to_string(noise_rank));
+    const PredictorModel model = testing::MakeRandomModel(12, 50, 7, noise_rank);
+    const auto path = testing::ScratchDir() / "model.fsgp";
+    SavePredictorModel(model, path);
+    const PredictorModel loaded = LoadPredictorModel(path);
+    ASSERT_EQ(loaded.params.data().size(), model.params.data().size());
+    EXPECT_EQ(std::memcmp(loaded.params.data().data(), model.params.data().data(),
+                          sizeof(double) * model.params.data().size()),
+              0);
+    EXPECT_EQ(loaded.norm.active, model.norm.active);
+    EXPECT_EQ(loaded.norm.mean, model.norm.mean);
+    EXPECT_EQ(loaded.norm.std, model.norm.std);
+    EXPECT_EQ(loaded.norm.feature_mean, model.norm.feature_mean);
+    EXPECT_EQ(loaded.provenance.training_files, model.provenance.training_files);
+    EXPECT_EQ(loaded.params.config().num_inducing, 8);
+    EXPECT_EQ(loaded.params.config().noise_rank, noise_rank);
 
-  const Eigen::MatrixXd past = PastValues(100);
-  const Forecast a = MotionPredictor(model).CalcForecast(past);
-  const Forecast b = MotionPredictor(loaded).CalcForecast(past);
-  EXPECT_EQ(a.mean, b.mean);
-  EXPECT_EQ(a.psi, b.psi);
-  EXPECT_EQ(a.noise_var, b.noise_var);
+    const Eigen::MatrixXd past = PastValues(100);
+    const Forecast a = MotionPredictor(model).CalcForecast(past);
+    const Forecast b = MotionPredictor(loaded).CalcForecast(past);
+    EXPECT_EQ(a.mean, b.mean);
+    EXPECT_EQ(a.psi, b.psi);
+    EXPECT_EQ(a.noise_var, b.noise_var);
+    EXPECT_EQ(a.num_factors, 3 + noise_rank);
+  }
 }
 
 class ModelFileCorruptionTest : public ::testing::Test {
@@ -252,6 +257,35 @@ TEST_F(ModelFileCorruptionTest, UnknownRepresentationNamesTheFileAndField) {
                   "of: expmap, quaternion, 6d")));
 }
 
+// A body with low-rank noise: each group's forecast covariance is its GP's predictive covariance
+// psi psiᵀ + UUᵀ + diag(τ) + ε_y I (GpPrediction::CovY, built there from the parameters), scaled
+// by the group's normalisation variance; and the steps are correlated by U beyond the latents.
+TEST(ForecastTest, LowRankNoiseIsInTheForecastCovariance) {
+  const PredictorModel model = testing::MakeRandomModel(12, 50, 7, 3);
+  const MotionPredictor predictor(model);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01;
+  const Eigen::MatrixXd input =
+      Eigen::MatrixXd::NullaryExpr(predictor.num_groups(), 12, [&] { return n01(rng); });
+  const Forecast f = predictor.CalcForecastNormalized(input);
+  ASSERT_EQ(f.num_factors, 6);
+  ASSERT_EQ(f.psi.cols(), 6 * f.num_groups);
+  const GpPredictor gp(model.params);
+  GpPrediction p(model.params.config());
+  double max_noise_correlation = 0.0;
+  for (int g = 0; g < f.num_groups; g += 11) {
+    gp.Predict(g, input.row(g).transpose(), &p);
+    const double var = model.norm.std(g) * model.norm.std(g);
+    EXPECT_TRUE(testing::CompareMatricesRelative(f.CalcCovariance(g), var * p.CovY(), 1e-12)) << g;
+    EXPECT_TRUE(testing::CompareMatricesRelative(f.CalcMarginalVariance().col(g),
+                                                 var * p.CovY().diagonal(), 1e-12));
+    const Eigen::MatrixXd noise = p.CovY() - p.CovF();
+    max_noise_correlation = std::max(
+        max_noise_correlation, std::abs(noise(10, 40)) / std::sqrt(noise(10, 10) * noise(40, 40)));
+  }
+  EXPECT_GT(max_noise_correlation, 0.3);
+}
+
 TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
   const MotionPredictor predictor(testing::MakeRandomModel());
   const Forecast f = predictor.CalcForecast(PastValues(200));
@@ -275,58 +309,61 @@ TEST(ForecastTest, CovarianceIsSymmetricPositiveDefinite) {
 // The draws come from the forecast of groups 5 and 60 alone (every group is sampled on its own,
 // so this is the same sampler at 1/48 of the cost of drawing all 96 groups).
 TEST(ForecastTest, SampleMomentsMatchTheForecast) {
-  const MotionPredictor predictor(testing::MakeRandomModel());
-  const Forecast full = predictor.CalcForecast(PastValues(300));
-  const std::vector<int> groups = {5, 60};
-  Forecast f = full;
-  f.num_groups = static_cast<int>(groups.size());
-  f.mean.resize(full.num_steps, f.num_groups);
-  f.noise_var.resize(full.num_steps, f.num_groups);
-  f.psi.resize(full.num_steps, static_cast<Eigen::Index>(full.num_latents) * f.num_groups);
-  for (int k = 0; k < f.num_groups; ++k) {
-    f.mean.col(k) = full.mean.col(groups[k]);
-    f.noise_var.col(k) = full.noise_var.col(groups[k]);
-    f.psi.middleCols(k * full.num_latents, full.num_latents) =
-        full.psi.middleCols(groups[k] * full.num_latents, full.num_latents);
-    ASSERT_EQ(f.CalcCovariance(k), full.CalcCovariance(groups[k]));
-  }
-  const int N = 50000;
-  const double kVarianceTolerance = 0.03, kCorrelationTolerance = 0.025, kMeanZ = 4.7;
-  for (int g = 0; g < f.num_groups; ++g) {
-    for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
-      SCOPED_TRACE("group " + std::to_string(groups[g]) + ", " + SamplingModeToString(mode));
-      const Eigen::MatrixXd Y = MotionPredictor::SampleGroup(f, g, {N, mode, 3}).transpose();
-      ASSERT_EQ(Y.rows(), f.num_steps);
-      ASSERT_EQ(Y.cols(), N);
-      Eigen::MatrixXd expected = f.CalcCovariance(g);
-      if (mode == SamplingMode::kIndependent) {
-        expected = Eigen::MatrixXd(expected.diagonal().asDiagonal());
+  for (int noise_rank : {0, 3}) {
+    SCOPED_TRACE("noise rank " + std::to_string(noise_rank));
+    const MotionPredictor predictor(testing::MakeRandomModel(12, 50, 7, noise_rank));
+    const Forecast full = predictor.CalcForecast(PastValues(300));
+    const std::vector<int> groups = {5, 60};
+    Forecast f = full;
+    f.num_groups = static_cast<int>(groups.size());
+    f.mean.resize(full.num_steps, f.num_groups);
+    f.noise_var.resize(full.num_steps, f.num_groups);
+    f.psi.resize(full.num_steps, static_cast<Eigen::Index>(full.num_factors) * f.num_groups);
+    for (int k = 0; k < f.num_groups; ++k) {
+      f.mean.col(k) = full.mean.col(groups[k]);
+      f.noise_var.col(k) = full.noise_var.col(groups[k]);
+      f.psi.middleCols(k * full.num_factors, full.num_factors) =
+          full.psi.middleCols(groups[k] * full.num_factors, full.num_factors);
+      ASSERT_EQ(f.CalcCovariance(k), full.CalcCovariance(groups[k]));
+    }
+    const int N = 50000;
+    const double kVarianceTolerance = 0.03, kCorrelationTolerance = 0.025, kMeanZ = 4.7;
+    for (int g = 0; g < f.num_groups; ++g) {
+      for (const SamplingMode mode : {SamplingMode::kCoherent, SamplingMode::kIndependent}) {
+        SCOPED_TRACE("group " + std::to_string(groups[g]) + ", " + SamplingModeToString(mode));
+        const Eigen::MatrixXd Y = MotionPredictor::SampleGroup(f, g, {N, mode, 3}).transpose();
+        ASSERT_EQ(Y.rows(), f.num_steps);
+        ASSERT_EQ(Y.cols(), N);
+        Eigen::MatrixXd expected = f.CalcCovariance(g);
+        if (mode == SamplingMode::kIndependent) {
+          expected = Eigen::MatrixXd(expected.diagonal().asDiagonal());
+        }
+        const Eigen::VectorXd mean = Y.rowwise().mean();
+        const Eigen::VectorXd z_mean =
+            (mean - f.mean.col(g)).cwiseQuotient((expected.diagonal() / N).cwiseSqrt());
+        EXPECT_LT(z_mean.cwiseAbs().maxCoeff(), kMeanZ);
+        const Eigen::MatrixXd centred = Y.colwise() - mean;
+        const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);
+        // The relative error of the sample variance along each row of `directions`.
+        auto worst_variance_error = [&](const Eigen::MatrixXd& directions) {
+          const Eigen::VectorXd sample = (directions * cov * directions.transpose()).diagonal();
+          const Eigen::VectorXd exact = (directions * expected * directions.transpose()).diagonal();
+          return (sample.cwiseQuotient(exact).array() - 1.0).abs().maxCoeff();
+        };
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(expected);
+        ASSERT_GT(eig.eigenvalues().minCoeff(), 0.0);
+        EXPECT_LT(worst_variance_error(eig.eigenvectors().transpose()), kVarianceTolerance);
+        const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(f.num_steps, f.num_steps);
+        EXPECT_LT(worst_variance_error(identity), kVarianceTolerance);
+        // L^-1 cov L^-T.
+        const Eigen::LLT<Eigen::MatrixXd> llt(expected);
+        ASSERT_EQ(llt.info(), Eigen::Success);
+        const Eigen::MatrixXd half = llt.matrixL().solve(cov);
+        Eigen::MatrixXd correlation = llt.matrixL().solve(half.transpose());
+        EXPECT_LT((correlation.diagonal().array() - 1.0).abs().maxCoeff(), kVarianceTolerance);
+        correlation.diagonal().setZero();
+        EXPECT_LT(correlation.cwiseAbs().maxCoeff(), kCorrelationTolerance);
       }
-      const Eigen::VectorXd mean = Y.rowwise().mean();
-      const Eigen::VectorXd z_mean =
-          (mean - f.mean.col(g)).cwiseQuotient((expected.diagonal() / N).cwiseSqrt());
-      EXPECT_LT(z_mean.cwiseAbs().maxCoeff(), kMeanZ);
-      const Eigen::MatrixXd centred = Y.colwise() - mean;
-      const Eigen::MatrixXd cov = centred * centred.transpose() / (N - 1);
-      // The relative error of the sample variance along each row of `directions`.
-      auto worst_variance_error = [&](const Eigen::MatrixXd& directions) {
-        const Eigen::VectorXd sample = (directions * cov * directions.transpose()).diagonal();
-        const Eigen::VectorXd exact = (directions * expected * directions.transpose()).diagonal();
-        return (sample.cwiseQuotient(exact).array() - 1.0).abs().maxCoeff();
-      };
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(expected);
-      ASSERT_GT(eig.eigenvalues().minCoeff(), 0.0);
-      EXPECT_LT(worst_variance_error(eig.eigenvectors().transpose()), kVarianceTolerance);
-      const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(f.num_steps, f.num_steps);
-      EXPECT_LT(worst_variance_error(identity), kVarianceTolerance);
-      // L^-1 cov L^-T.
-      const Eigen::LLT<Eigen::MatrixXd> llt(expected);
-      ASSERT_EQ(llt.info(), Eigen::Success);
-      const Eigen::MatrixXd half = llt.matrixL().solve(cov);
-      Eigen::MatrixXd correlation = llt.matrixL().solve(half.transpose());
-      EXPECT_LT((correlation.diagonal().array() - 1.0).abs().maxCoeff(), kVarianceTolerance);
-      correlation.diagonal().setZero();
-      EXPECT_LT(correlation.cwiseAbs().maxCoeff(), kCorrelationTolerance);
     }
   }
 }

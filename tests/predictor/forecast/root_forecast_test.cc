@@ -161,7 +161,7 @@ TEST(RootForecastTest, OccupancyFollowsTheRootForecastAndItsLinearisedYaw) {
   Forecast root;
   root.num_groups = 3;
   root.num_steps = F;
-  root.num_latents = 1;
+  root.num_factors = 1;
   root.mean = Eigen::MatrixXd::Zero(F, 3);
   root.psi = Eigen::MatrixXd::Zero(F, 3);
   root.noise_var = Eigen::MatrixXd::Zero(F, 3);

@@ -76,6 +76,9 @@ GpParameters RandomParameters(const Problem& p, unsigned seed = 11) {
   v.W() = MatrixXd::NullaryExpr(L, p.config.output_size, [&] { return n01(rng); });
   v.rho_t() = VectorXd::NullaryExpr(p.config.output_size, [&] { return 0.3 * n01(rng) - 1.0; });
   v.rho_0() = -1.5;
+  // Low-rank noise: large enough to correlate the steps, small enough to keep Σ well conditioned.
+  v.U() = MatrixXd::NullaryExpr(p.config.output_size, p.config.noise_rank,
+                                [&] { return 0.4 * n01(rng); });
   v.m() = MatrixXd::NullaryExpr(M, L, [&] { return 0.5 * n01(rng); });
   for (int l = 0; l < L; ++l) {
     MatrixXd C = MatrixXd::NullaryExpr(M, M, [&] { return 0.2 * n01(rng); });
@@ -111,6 +114,7 @@ std::vector<Range> Groups(const GpConfig& c, const GpLayout& l) {
                           {"C", l.chol, L * M * M, true}};
   if (l.rho_v >= 0) r.push_back({"rho_v", l.rho_v, L});
   if (l.rho_o >= 0) r.push_back({"rho_o", l.rho_o, L});
+  if (l.noise_u >= 0) r.push_back({"U", l.noise_u, c.output_size * c.noise_rank});
   // Without the shared noise rho_0 is unused (checked separately).
   if (!c.shared_noise) std::erase_if(r, [](const Range& x) { return x.name == "rho_0"; });
   return r;
@@ -184,6 +188,69 @@ TEST(GpElboGradient, PerTaskNoiseOnly) {
   EXPECT_GT(CalcGpHyper(config, params.view(0)).tau(2), hp.tau(2) + 1.0);
 }
 
+GpConfig LowRankConfig(bool whitened, bool shared_noise, int rank = 2) {
+  GpConfig c = SmallConfig(whitened, true);
+  c.shared_noise = shared_noise;
+  c.noise_rank = rank;
+  return c;
+}
+
+TEST(GpElboGradient, LowRankNoise) {
+  for (bool whitened : {true, false}) {
+    for (bool shared : {false, true}) {
+      SCOPED_TRACE(std::string(whitened ? "whitened" : "unwhitened") + (shared ? ", shared" : ""));
+      CheckGradients(LowRankConfig(whitened, shared), kFdTolerance);
+    }
+  }
+  CheckGradients(LowRankConfig(true, false, 5), kFdTolerance);  // full rank, r = F
+}
+
+// The low-rank ELL against a dense evaluation of the same expectation, per window,
+//   E_q log N(y_n; Wᵀf_n, Σ) = log N(y_n; Wᵀμ_n, Σ) − ½ tr(Σ⁻¹ (Wᵀ diag(σ²_n) W + ε_y I)),
+// with Σ = diag(τ) + UUᵀ built here; and with U = 0 the diagonal model exactly.
+TEST(GpElbo, LowRankNoiseIsTheDenseExpectation) {
+  for (bool whitened : {true, false}) {
+    const GpConfig config = LowRankConfig(whitened, false);
+    const Problem p = MakeProblem(config);
+    GpParameters params = RandomParameters(p);
+    GpWorkspace ws(config, 16);
+    Elbo(p, params, &ws);
+    const GpConstBlockView v = params.view(0);
+    const GpHyper hp = CalcGpHyper(config, v);
+    const MatrixXd U = v.U();
+    MatrixXd Sigma = U * U.transpose();
+    Sigma.diagonal() += hp.tau;
+    Eigen::LLT<MatrixXd> llt(Sigma);
+    const MatrixXd W = v.W();
+    const int F = config.output_size;
+    const double log_det = 2 * MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+    double ell = 0;
+    for (int n = 0; n < p.XB.cols(); ++n) {
+      const VectorXd r = p.YB.col(n) - W.transpose() * ws.latent_mean.col(n);
+      MatrixXd cov_f = W.transpose() * ws.latent_var.col(n).asDiagonal() * W;
+      cov_f.diagonal().array() += config.jitter_y;
+      ell += -0.5 *
+             (F * std::log(2 * M_PI) + log_det + r.dot(llt.solve(r)) + llt.solve(cov_f).trace());
+    }
+    EXPECT_NEAR(ws.ell, ell, 1e-10 * std::abs(ell));
+    // The correlated noise is a different model: its ELL differs from the diagonal one's.
+    GpConfig diagonal = config;
+    diagonal.noise_rank = 0;
+    GpParameters diag_params(diagonal, 1);
+    const GpLayout& dl = diag_params.layout();
+    // Same block without U: the prefix up to U, then (m, C).
+    std::copy(params.group(0), params.group(0) + params.layout().noise_u, diag_params.group(0));
+    std::copy(params.group(0) + params.layout().m, params.group(0) + params.layout().size,
+              diag_params.group(0) + dl.m);
+    GpWorkspace dws(diagonal, 16);
+    const Problem dp = MakeProblem(diagonal);
+    const double diag_elbo = Elbo(dp, diag_params, &dws);
+    EXPECT_GT(std::abs(dws.ell - ws.ell), 1e-3 * std::abs(ell));
+    params.view(0).U().setZero();
+    EXPECT_NEAR(Elbo(p, params, &ws), diag_elbo, 1e-12 * std::abs(diag_elbo));
+  }
+}
+
 TEST(GpElboGradient, KernelsAndLinearForms) {
   for (GpKernel k : {GpKernel::kMatern32, GpKernel::kMatern52, GpKernel::kRbf}) {
     for (int form = 0; form < 3; ++form) {
@@ -204,8 +271,9 @@ TEST(GpElboGradient, KernelsAndLinearForms) {
 // Natural-gradient targets equal ∂ℒ̂/∂η (gp-model.md 4): with θ = (h, −½Λ) and η = (m, S + mmᵀ),
 // θ̂ − θ is the gradient in η. Check through the (m, C) gradient: ∂ℒ/∂m = g_η1 + 2 g_η2 m and
 // ∂ℒ/∂C = tril(2 g_η2 C), g_η1 = ĥ − h, g_η2 = −½(Λ̂ − Λ).
-void CheckNaturalTargets(bool whitened) {
-  const GpConfig config = SmallConfig(whitened, true);
+void CheckNaturalTargets(bool whitened, int noise_rank = 0) {
+  GpConfig config = SmallConfig(whitened, true);
+  config.noise_rank = noise_rank;
   const Problem p = MakeProblem(config);
   GpParameters params = RandomParameters(p);
   GpWorkspace ws(config, 16);
@@ -230,11 +298,16 @@ void CheckNaturalTargets(bool whitened) {
 }
 TEST(GpNaturalGradient, TargetsAreExpectationGradientsWhitened) { CheckNaturalTargets(true); }
 TEST(GpNaturalGradient, TargetsAreExpectationGradientsUnwhitened) { CheckNaturalTargets(false); }
+TEST(GpNaturalGradient, TargetsAreExpectationGradientsWithLowRankNoise) {
+  CheckNaturalTargets(true, 2);
+  CheckNaturalTargets(false, 2);
+}
 
 // L = 1, full batch: one γ = 1 step reaches the optimum of q.
-void CheckFixedPoint(bool whitened) {
+void CheckFixedPoint(bool whitened, int noise_rank = 0) {
   GpConfig config = SmallConfig(whitened, true);
   config.num_latents = 1;
+  config.noise_rank = noise_rank;
   Problem p = MakeProblem(config, 40, 40);
   GpParameters params = RandomParameters(p);
   GpWorkspace ws(config, 40);
@@ -271,6 +344,11 @@ void CheckFixedPoint(bool whitened) {
 }
 TEST(GpNaturalGradient, FullBatchStepReachesOptimumWhitened) { CheckFixedPoint(true); }
 TEST(GpNaturalGradient, FullBatchStepReachesOptimumUnwhitened) { CheckFixedPoint(false); }
+// With correlated noise the likelihood is still conjugate: one γ = 1 step is still optimal.
+TEST(GpNaturalGradient, FullBatchStepReachesOptimumWithLowRankNoise) {
+  CheckFixedPoint(true, 2);
+  CheckFixedPoint(false, 2);
+}
 
 // Independent Matérn 3/2 + linear kernel matrix (dense, direct distances).
 MatrixXd KernelMatrix(const MatrixXd& A, const MatrixXd& B, double ell, double s, double v) {
@@ -402,64 +480,83 @@ TEST(GpCholesky, IndefiniteKernelMatrixTakesRetryPathAndFails) {
 }
 
 TEST(GpPrediction, CovarianceIsSymmetricPositiveDefiniteAndDensityMatches) {
-  for (bool whitened : {true, false}) {
-    const GpConfig config = SmallConfig(whitened, false);
-    const Problem p = MakeProblem(config);
-    GpParameters params = RandomParameters(p);
-    GpPredictor predictor(params);
-    GpPrediction pred(config);
-    predictor.Predict(0, p.X.col(5), &pred);
-    const MatrixXd cov = pred.CovY();
-    EXPECT_EQ((cov - cov.transpose()).cwiseAbs().maxCoeff(), 0.0);
-    Eigen::SelfAdjointEigenSolver<MatrixXd> eig(cov);
-    EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
-    const VectorXd y = p.Y.col(5);
-    Eigen::LLT<MatrixXd> llt(cov);
-    const VectorXd r = y - pred.mean;
-    const double dense =
-        -0.5 * (5 * std::log(2 * M_PI) +
-                2 * MatrixXd(llt.matrixL()).diagonal().array().log().sum() + r.dot(llt.solve(r)));
-    EXPECT_NEAR(pred.LogDensity(y), dense, 1e-12 * std::abs(dense));
+  for (int rank : {0, 2}) {
+    for (bool whitened : {true, false}) {
+      GpConfig config = SmallConfig(whitened, false);
+      config.noise_rank = rank;
+      const Problem p = MakeProblem(config);
+      GpParameters params = RandomParameters(p);
+      GpPredictor predictor(params);
+      GpPrediction pred(config);
+      predictor.Predict(0, p.X.col(5), &pred);
+      const MatrixXd cov = pred.CovY();
+      EXPECT_EQ((cov - cov.transpose()).cwiseAbs().maxCoeff(), 0.0);
+      Eigen::SelfAdjointEigenSolver<MatrixXd> eig(cov);
+      EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+      const VectorXd y = p.Y.col(5);
+      Eigen::LLT<MatrixXd> llt(cov);
+      const VectorXd r = y - pred.mean;
+      const double dense =
+          -0.5 * (5 * std::log(2 * M_PI) +
+                  2 * MatrixXd(llt.matrixL()).diagonal().array().log().sum() + r.dot(llt.solve(r)));
+      EXPECT_NEAR(pred.LogDensity(y), dense, 1e-12 * std::abs(dense));
+      // The noise part of the covariance is diag(τ) + UUᵀ, independently built.
+      const GpHyper hp = CalcGpHyper(config, params.view(0));
+      MatrixXd noise = hp.noise_factor * hp.noise_factor.transpose();
+      noise.diagonal() += hp.tau;
+      EXPECT_TRUE(testing::CompareMatricesRelative(cov - pred.CovF(), noise, 1e-12));
+      EXPECT_EQ(pred.noise_factor.cols(), rank);
+    }
   }
 }
 
 TEST(GpPrediction, SamplerMatchesAnalyticMoments) {
-  const GpConfig config = SmallConfig(true, true);
-  const Problem p = MakeProblem(config);
-  GpParameters params = RandomParameters(p);
-  GpPredictor predictor(params);
-  GpPrediction pred(config);
-  predictor.Predict(0, p.X.col(3), &pred);
-  std::mt19937_64 rng(42);
-  const int n = 200000;
-  VectorXd y(5), sum = VectorXd::Zero(5);
-  MatrixXd sum2 = MatrixXd::Zero(5, 5);
-  for (int k = 0; k < n; ++k) {
-    pred.Sample(&rng, true, y);
-    sum += y;
-    sum2 += y * y.transpose();
+  for (int rank : {0, 2}) {
+    SCOPED_TRACE("noise rank " + std::to_string(rank));
+    GpConfig config = SmallConfig(true, true);
+    config.noise_rank = rank;
+    const Problem p = MakeProblem(config);
+    GpParameters params = RandomParameters(p);
+    GpPredictor predictor(params);
+    GpPrediction pred(config);
+    predictor.Predict(0, p.X.col(3), &pred);
+    std::mt19937_64 rng(42);
+    const int n = 200000;
+    VectorXd y(5), sum = VectorXd::Zero(5);
+    MatrixXd sum2 = MatrixXd::Zero(5, 5);
+    for (int k = 0; k < n; ++k) {
+      pred.Sample(&rng, true, y);
+      sum += y;
+      sum2 += y * y.transpose();
+    }
+    const VectorXd mean = sum / n;
+    const MatrixXd cov = sum2 / n - mean * mean.transpose();
+    const MatrixXd ref = pred.CovY();
+    const double scale = ref.diagonal().maxCoeff();
+    // Monte Carlo standard error of a covariance entry ~ scale * sqrt(2 / n) ≈ 3e-3 scale.
+    EXPECT_LT((mean - pred.mean).cwiseAbs().maxCoeff(), 5 * std::sqrt(scale / n));
+    EXPECT_LT((cov - ref).cwiseAbs().maxCoeff(), 0.015 * scale);
+    // Independent sampler: diagonal right, off-diagonal ~0.
+    sum.setZero();
+    sum2.setZero();
+    for (int k = 0; k < n; ++k) {
+      pred.SampleIndependent(&rng, y);
+      sum += y;
+      sum2 += y * y.transpose();
+    }
+    const VectorXd mean_i = sum / n;
+    const MatrixXd cov_i = sum2 / n - mean_i * mean_i.transpose();
+    EXPECT_LT((cov_i.diagonal() - ref.diagonal()).cwiseAbs().maxCoeff(), 0.015 * scale);
+    MatrixXd off = cov_i;
+    off.diagonal().setZero();
+    EXPECT_LT(off.cwiseAbs().maxCoeff(), 0.015 * scale);
+    if (rank > 0) {
+      // The low-rank noise correlates the steps far beyond the Monte Carlo error.
+      MatrixXd ref_off = ref;
+      ref_off.diagonal().setZero();
+      EXPECT_GT(ref_off.cwiseAbs().maxCoeff(), 0.1 * scale);
+    }
   }
-  const VectorXd mean = sum / n;
-  const MatrixXd cov = sum2 / n - mean * mean.transpose();
-  const MatrixXd ref = pred.CovY();
-  const double scale = ref.diagonal().maxCoeff();
-  // Monte Carlo standard error of a covariance entry ~ scale * sqrt(2 / n) ≈ 3e-3 scale.
-  EXPECT_LT((mean - pred.mean).cwiseAbs().maxCoeff(), 5 * std::sqrt(scale / n));
-  EXPECT_LT((cov - ref).cwiseAbs().maxCoeff(), 0.015 * scale);
-  // Independent sampler: diagonal right, off-diagonal ~0.
-  sum.setZero();
-  sum2.setZero();
-  for (int k = 0; k < n; ++k) {
-    pred.SampleIndependent(&rng, y);
-    sum += y;
-    sum2 += y * y.transpose();
-  }
-  const VectorXd mean_i = sum / n;
-  const MatrixXd cov_i = sum2 / n - mean_i * mean_i.transpose();
-  EXPECT_LT((cov_i.diagonal() - ref.diagonal()).cwiseAbs().maxCoeff(), 0.015 * scale);
-  MatrixXd off = cov_i;
-  off.diagonal().setZero();
-  EXPECT_LT(off.cwiseAbs().maxCoeff(), 0.015 * scale);
 }
 
 TEST(GpConfig, IsValidNamesTheField) {
@@ -469,6 +566,12 @@ TEST(GpConfig, IsValidNamesTheField) {
   c.num_latents = 0;
   EXPECT_FALSE(c.IsValid(&error));
   EXPECT_EQ(error, "GpConfig::num_latents = 0; must be > 0");
+  c.num_latents = 3;
+  c.noise_rank = 51;
+  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_EQ(error, "GpConfig::noise_rank = 51; must be in [0, output_size]");
+  c.noise_rank = -1;
+  EXPECT_FALSE(c.IsValid(&error));
   GpKernel k;
   EXPECT_TRUE(StringToGpKernel("rbf", &k));
   EXPECT_EQ(k, GpKernel::kRbf);
@@ -478,6 +581,9 @@ TEST(GpConfig, IsValidNamesTheField) {
 TEST(GpParameters, GpytorchParameterCountOfP1Default) {
   GpParameters params(GpConfig{}, 96);
   EXPECT_EQ(params.CountGpytorchParameters(), 2463 * 96);  // gp-model.md 9
+  GpConfig low_rank;
+  low_rank.noise_rank = 3;
+  EXPECT_EQ(GpParameters(low_rank, 96).CountGpytorchParameters(), (2463 + 50 * 3) * 96);
 }
 
 }  // namespace

@@ -5,9 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -28,6 +30,8 @@ constexpr int kH = 6, kF = 5, kT = 3000, kSplit = 2200;
 struct Synthetic {
   GpTrainingData data;
   std::vector<std::int64_t> train, val;
+  std::vector<double> a1, a2, noise_sd;  // per group: the AR(2) coefficients, the innovations' sd
+                                         // in normalised units
 };
 
 Synthetic MakeSynthetic(int groups) {
@@ -48,8 +52,12 @@ Synthetic MakeSynthetic(int groups) {
       x1 = x0;
       if (t >= 0) x(t) = x0;
     }
-    x = (x.array() - x.mean()) / std::sqrt((x.array() - x.mean()).square().mean());
+    const double sd = std::sqrt((x.array() - x.mean()).square().mean());
+    x = (x.array() - x.mean()) / sd;
     s.data.series.row(g) = x.cast<float>().transpose();
+    s.a1.push_back(a1);
+    s.a2.push_back(a2);
+    s.noise_sd.push_back(0.3 / sd);
   }
   for (std::int64_t t = 0; t + kH + kF <= kSplit; ++t) s.train.push_back(t);
   for (std::int64_t t = kSplit + 50; t + kH + kF <= kT; t += 3) s.val.push_back(t);
@@ -130,6 +138,126 @@ TEST(Train, BeatsPriorAndZeroVelocityOnKnownGp) {
   EXPECT_LT(nll, prior_nll - 0.3) << "prior " << prior_nll;
   EXPECT_LT(nll, zv_nll - 0.3) << "zero velocity " << zv_nll;
   EXPECT_FALSE(summary.BriefReport().empty());
+}
+
+// The exact predictive NLL per value of the AR(2) processes' futures given their pasts: the
+// F-step forecast errors are e_k = Σ_{j<k} h_j ε_{k−j} (h the impulse response), so
+// Cov(e) = σ² A Aᵀ with A_kj = h_{k−j}, whatever the past.
+double TrueFutureNll(const Synthetic& s, int groups) {
+  double total = 0;
+  for (int g = 0; g < groups; ++g) {
+    VectorXd h(kF);
+    for (int j = 0; j < kF; ++j) {
+      h(j) = j == 0 ? 1.0 : s.a1[g] * h(j - 1) + (j >= 2 ? s.a2[g] * h(j - 2) : 0.0);
+    }
+    MatrixXd A = MatrixXd::Zero(kF, kF);
+    for (int k = 0; k < kF; ++k) {
+      for (int j = 0; j <= k; ++j) A(k, j) = h(k - j);
+    }
+    const MatrixXd cov = s.noise_sd[g] * s.noise_sd[g] * A * A.transpose();
+    const double log_det = 2 * MatrixXd(cov.llt().matrixL()).diagonal().array().log().sum();
+    total += 0.5 * (kF * std::log(2 * M_PI) + log_det + kF) / kF;
+  }
+  return total / groups;
+}
+
+// The low-rank noise fitted to a body trained with per-step noise (--noise low_rank): the AR(2)
+// futures are strongly correlated over the steps, which per-step noise cannot say. The fit
+// lowers the held-out joint NLL toward the true process's (not below it), keeps every parameter
+// but the noise, and at full rank is the ELBO's maximiser in (τ, U): Σ is the residual
+// covariance S / N of the training windows, computed here with GpPredictor, and the full-batch
+// gradient there vanishes.
+TEST(FitLowRankNoise, LearnsTheCorrelatedFutureOfAKnownProcess) {
+  const int G = 2;
+  const Synthetic s = MakeSynthetic(G);
+  const GpTrainingData train = Subset(s.data, s.train);
+  const GpTrainingData val = Subset(s.data, s.val);
+  GpConfig config = SmallConfig();
+  config.shared_noise = false;
+  GpParameters params(config, G);
+  TrainOptions options = SmallOptions();
+  InitializeGpParameters(options, train, &params);
+  ASSERT_NE(Train(options, train, &params).status, TrainStatus::kFailed);
+  const double diagonal_nll = CalcMeanNll(params, val);
+  const double true_nll = TrueFutureNll(s, G);
+  const GpParameters rank2 = FitLowRankNoise(params, train, 2, 0, /*max_batch=*/300);
+  const GpParameters full = FitLowRankNoise(params, train, kF, 0, /*max_batch=*/300);
+  ASSERT_EQ(rank2.config().noise_rank, 2);
+  ASSERT_EQ(full.config().noise_rank, kF);
+  const double nll2 = CalcMeanNll(rank2, val), nll_full = CalcMeanNll(full, val);
+  EXPECT_LT(nll2, diagonal_nll - 0.3) << "per-step noise " << diagonal_nll;
+  EXPECT_LT(nll_full, nll2);
+  EXPECT_GT(nll_full, true_nll - 0.05) << "true " << true_nll;
+  const std::int64_t N = train.num_windows();
+  GpWorkspace ws(full.config(), static_cast<int>(N));
+  std::vector<std::int64_t> all(N);
+  for (std::int64_t i = 0; i < N; ++i) all[i] = i;
+  const GpLayout& layout = full.layout();
+  const GpPredictor predictor(params);
+  GpPrediction p(config);
+  for (int g = 0; g < G; ++g) {
+    const GpConstBlockView a = params.view(g), b = full.view(g);
+    EXPECT_EQ(MatrixXd(a.Z(0)), MatrixXd(b.Z(0)));
+    EXPECT_EQ(MatrixXd(a.W()), MatrixXd(b.W()));
+    EXPECT_EQ(MatrixXd(a.m()), MatrixXd(b.m()));
+    EXPECT_EQ(MatrixXd(a.C(1)), MatrixXd(b.C(1)));
+    EXPECT_EQ(VectorXd(a.rho_l()), VectorXd(b.rho_l()));
+    GatherWindows(train, g, all, ws.x.leftCols(N), ws.y.leftCols(N));
+    MatrixXd scatter = MatrixXd::Zero(kF, kF);
+    for (std::int64_t n = 0; n < N; ++n) {
+      predictor.Predict(g, ws.x.col(n), &p);
+      const VectorXd r = ws.y.col(n) - p.mean;
+      scatter += r * r.transpose() + p.CovF();
+    }
+    const GpHyper h = CalcGpHyper(full.config(), b);
+    MatrixXd sigma = h.noise_factor * h.noise_factor.transpose();
+    sigma.diagonal() += h.tau;
+    EXPECT_TRUE(testing::CompareMatricesRelative(sigma, scatter / N, 1e-6)) << "group " << g;
+    std::vector<double> grad(layout.size);
+    auto noise_gradient = [&](const GpParameters& q) {
+      EXPECT_TRUE(CalcGroupElbo(q.config(), layout, q.group(g), ws.x.leftCols(N), ws.y.leftCols(N),
+                                N, &ws, grad.data())
+                      .ok);
+      double worst = 0;
+      for (std::int64_t i = layout.rho_t; i < layout.rho_t + kF; ++i)
+        worst = std::max(worst, std::abs(grad[i]));
+      for (std::int64_t i = layout.noise_u; i < layout.num_hyper; ++i)
+        worst = std::max(worst, std::abs(grad[i]));
+      return worst;
+    };
+    GpParameters moved = full;
+    moved.view(g).U() *= 1.1;
+    EXPECT_LT(noise_gradient(full), 1e-4 * noise_gradient(moved)) << "group " << g;
+  }
+  EXPECT_THROW(FitLowRankNoise(rank2, train, 2), std::invalid_argument);
+  EXPECT_THROW(FitLowRankNoise(params, train, kF + 1), std::invalid_argument);
+}
+
+// Factor analysis of an exact covariance ΛΛᵀ + diag(ψ) recovers it, at the optimum
+// −½ (log|C| + F), the EM never lowering the likelihood on the way.
+TEST(FitLowRankNoise, FactorAnalysisRecoversAnExactFactorModel) {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n01;
+  const int F = 12, r = 3;
+  const MatrixXd Lambda = MatrixXd::NullaryExpr(F, r, [&] { return n01(rng); });
+  const VectorXd psi = VectorXd::NullaryExpr(F, [&] { return 0.1 + 0.2 * std::abs(n01(rng)); });
+  MatrixXd C = Lambda * Lambda.transpose();
+  C.diagonal() += psi;
+  const FactorAnalysis fa = FitFactorAnalysis(C, r, 1e-6, 5000, 1e-14);
+  MatrixXd fitted = fa.loadings * fa.loadings.transpose();
+  EXPECT_TRUE(testing::CompareMatricesRelative(fitted, Lambda * Lambda.transpose(), 1e-5));
+  EXPECT_TRUE(testing::CompareMatricesRelative(fa.psi, psi, 1e-5));
+  const double optimum =
+      -0.5 * (2 * MatrixXd(C.llt().matrixL()).diagonal().array().log().sum() + F);
+  EXPECT_NEAR(fa.log_likelihood, optimum, 1e-8 * std::abs(optimum));
+  double previous = -std::numeric_limits<double>::infinity();
+  for (int iterations = 1; iterations <= 30; ++iterations) {
+    const double ll = FitFactorAnalysis(C, r, 1e-6, iterations, 0.0).log_likelihood;
+    EXPECT_GE(ll, previous - 1e-12) << iterations;
+    previous = ll;
+  }
+  EXPECT_THROW(FitFactorAnalysis(C, 0, 1e-6), std::invalid_argument);
+  EXPECT_THROW(FitFactorAnalysis(C.leftCols(5), 2, 1e-6), std::invalid_argument);
 }
 
 TEST(Train, DeterministicAndIndependentOfThreadCount) {

@@ -34,9 +34,11 @@ class BatchKinematics;  // forecast.cc
 struct Forecast {
   int num_groups = 0;
   int num_steps = 0;          ///< F
-  int num_latents = 0;        ///< L
+  /// K: psi's columns per group, the body GP's L latents and then its noise rank r (the
+  /// low-rank noise U, which the coherent sampler draws like the latents).
+  int num_factors = 0;
   Eigen::MatrixXd mean;       ///< (F x G) predictive mean
-  Eigen::MatrixXd psi;        ///< (F x L G) group g's low-rank factor in columns [gL, gL + L)
+  Eigen::MatrixXd psi;        ///< (F x K G) group g's low-rank factor in columns [gK, gK + K)
   Eigen::MatrixXd noise_var;  ///< (F x G) the diagonal part (likelihood noise + jitter)
   /// The model's calibrated tails (ModelCalibration::scale_mixture): the samplers multiply
   /// each sample's deviation from the mean by it; the moments below are the Gaussian's.

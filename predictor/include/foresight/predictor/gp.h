@@ -3,7 +3,7 @@
 // One *group* g (a joint dimension) maps H past values x ∈ R^H to F future values y ∈ R^F:
 //
 //   f_l ~ GP(c_l, k_l),  k_l(x, x') = s_l φ(‖x − x'‖/ℓ_l) + v_l xᵀx'      (l = 1..L latents)
-//   y_t = Σ_l W_lt f_l(x) + ε_t,  ε_t ~ N(0, τ_t),  τ_t = σ_t² + σ_0²
+//   y_t = Σ_l W_lt f_l(x) + ε_t,  ε ~ N(0, diag(τ) + U Uᵀ),  τ_t = σ_t² + σ_0²
 //
 // with φ Matérn 3/2 (default), Matérn 5/2 or RBF, M inducing inputs Z (shared by the latents by
 // default, or one set per latent) and a mean-field Gaussian q(u) = Π_l q(u_l), whitened by
@@ -13,7 +13,9 @@
 //
 // Positivity as in GPyTorch: ℓ = sp(ρ_ℓ), s = sp(ρ_s), v = sp(ρ_v) (or v = sp(ρ_o)·sp(ρ_v) with
 // GpConfig::scaled_linear, GPyTorch's ScaleKernel(LinearKernel)), σ_t² = sp(ρ_t) + floor,
-// σ_0² = sp(ρ_0) + floor, sp(x) = log(1 + eˣ).
+// σ_0² = sp(ρ_0) + floor, sp(x) = log(1 + eˣ). U (F x r, unconstrained; r = noise_rank, 0 by
+// default) is a low-rank residual correlated over the F steps: what the latents cannot explain
+// of one window's future is not independent from step to step (gp-model.md 10).
 //
 // Usage:
 //   GpConfig config;                          // P1 defaults: H = 12, F = 50, L = 3, M = 25
@@ -61,6 +63,8 @@ struct GpConfig {
   /// (false; ρ_0 stays in the layout, unused, gradient 0): gp-model.md 10's configuration point,
   /// since σ_0² on every step over-covers the first steps.
   bool shared_noise = true;
+  /// r: columns of the low-rank noise factor U, Cov(ε) = diag(τ) + U Uᵀ; 0 = diagonal noise.
+  int noise_rank = 0;
   double jitter_u = 1e-6;     ///< ε_u on diag k(Z, Z) before its Cholesky
   double jitter_f = 1e-6;     ///< ε_f on each latent's prior variance at a data/test input
   double jitter_y = 1e-6;     ///< ε_y on each task's marginal variance
@@ -91,6 +95,7 @@ struct GpLayout {
   std::int64_t w = 0;          ///< (L x F) mixing weights W
   std::int64_t rho_t = 0;      ///< (F) raw task noises
   std::int64_t rho_0 = 0;      ///< (1) raw shared noise
+  std::int64_t noise_u = -1;   ///< (F x r) low-rank noise factor U (noise_rank > 0 only)
   std::int64_t m = 0;          ///< (M x L) variational means, column l = m_l
   std::int64_t chol = 0;       ///< (L) x (M x M) lower-triangular C_l (upper part kept 0)
   std::int64_t num_hyper = 0;  ///< = m: the hyperparameter prefix
@@ -124,6 +129,9 @@ struct GpBlockViewT {
   Eigen::Map<Mat> W() const { return {p_ + l_.w, c_.num_latents, c_.output_size}; }
   Eigen::Map<Vec> rho_t() const { return {p_ + l_.rho_t, c_.output_size}; }
   Scalar& rho_0() const { return p_[l_.rho_0]; }
+  Eigen::Map<Mat> U() const {  ///< (F x r) low-rank noise factor (r = 0: empty)
+    return {p_ + (c_.noise_rank > 0 ? l_.noise_u : 0), c_.output_size, c_.noise_rank};
+  }
   Eigen::Map<Mat> m() const { return {p_ + l_.m, c_.num_inducing, c_.num_latents}; }
   Eigen::Map<Mat> C(int l) const {  ///< (M x M) lower-triangular factor of latent l
     return {p_ + l_.chol + std::int64_t{l} * c_.num_inducing * c_.num_inducing, c_.num_inducing,
@@ -141,10 +149,11 @@ using GpConstBlockView = GpBlockViewT<const double>;
 
 /// Constrained kernel and noise values of one group (what the formulas use).
 struct GpHyper {
-  Eigen::VectorXd lengthscale;  ///< (L) ℓ_l
-  Eigen::VectorXd scale;        ///< (L) s_l
-  Eigen::VectorXd linear;       ///< (L) v_l (0 without a linear term)
-  Eigen::VectorXd tau;          ///< (F) τ_t = σ_t² + σ_0²
+  Eigen::VectorXd lengthscale;   ///< (L) ℓ_l
+  Eigen::VectorXd scale;         ///< (L) s_l
+  Eigen::VectorXd linear;        ///< (L) v_l (0 without a linear term)
+  Eigen::VectorXd tau;           ///< (F) τ_t = σ_t² + σ_0²
+  Eigen::MatrixXd noise_factor;  ///< (F x r) U
 };
 GpHyper CalcGpHyper(const GpConfig& config, const GpConstBlockView& view);
 
@@ -203,9 +212,12 @@ struct GpWorkspace {
   Eigen::MatrixXd h;                        ///< (M x L) h_l = Λ_l m_l after the last NG step
   // Internal buffers of gp_elbo.cc (per inducing set s, per latent l).
   Eigen::VectorXd x_sqnorm, tau, tmp_b, tmp_m, tmp_m2;
-  std::vector<Eigen::VectorXd> z_sqnorm;     ///< (sets) M
-  std::vector<Eigen::MatrixXd> cross, r2;    ///< (sets) M x B: ZᵀX, ‖z − x‖²
-  std::vector<Eigen::MatrixXd> zz, r2zz;     ///< (sets) M x M
+  Eigen::MatrixXd noise_cov, noise_prec, noise_grad;  ///< F x F: Σ, Σ⁻¹, ∂ℒ̂/∂Σ (noise_rank > 0)
+  Eigen::MatrixXd w_prec;                             ///< L x F: W Σ⁻¹ (noise_rank > 0)
+  Eigen::VectorXd latent_var_sum;                     ///< L: Σ_n σ²_ln
+  std::vector<Eigen::VectorXd> z_sqnorm;              ///< (sets) M
+  std::vector<Eigen::MatrixXd> cross, r2;             ///< (sets) M x B: ZᵀX, ‖z − x‖²
+  std::vector<Eigen::MatrixXd> zz, r2zz;              ///< (sets) M x M
   std::vector<Eigen::MatrixXd> a, phi, chi;  ///< (L) M x B: A (α), φ, sχ/ℓ²
   std::vector<Eigen::MatrixXd> zacc;         ///< (sets) M x B: Z̄ accumulator
   std::vector<Eigen::MatrixXd> chol, rinv, phizz, chizz, q, kinv;  ///< (L) M x M
@@ -250,24 +262,28 @@ bool NaturalToMeanChol(const Eigen::Ref<const Eigen::VectorXd>& h,
 int CholeskyWithRetries(Eigen::Ref<Eigen::MatrixXd> A, double retry_jitter, int max_retries);
 
 /// Predictive distribution of one group at one input (gp-model.md 3):
-///   E[y*] = mean,  Cov[y*] = psi psiᵀ + diag(noise_var) + jitter_y I,  psi = Wᵀ diag(σ*).
+///   E[y*] = mean,  Cov[y*] = psi psiᵀ + noise_factor noise_factorᵀ + diag(noise_var) + jitter_y I,
+///   psi = Wᵀ diag(σ*), noise_factor = U.
 struct GpPrediction {
   explicit GpPrediction(const GpConfig& config);
-  Eigen::VectorXd latent_mean;  ///< (L) μ_l*
-  Eigen::VectorXd latent_var;   ///< (L) σ²_l* (includes ε_f, clamped at 0)
-  Eigen::VectorXd mean;         ///< (F) E[y*]
-  Eigen::MatrixXd psi;          ///< (F x L) low-rank factor of the noise-free covariance
-  Eigen::VectorXd noise_var;    ///< (F) τ_t (likelihood noise)
-  double jitter_y = 0.0;        ///< ε_y, on the diagonal of both covariances
+  Eigen::VectorXd latent_mean;   ///< (L) μ_l*
+  Eigen::VectorXd latent_var;    ///< (L) σ²_l* (includes ε_f, clamped at 0)
+  Eigen::VectorXd mean;          ///< (F) E[y*]
+  Eigen::MatrixXd psi;           ///< (F x L) low-rank factor of the noise-free covariance
+  Eigen::VectorXd noise_var;     ///< (F) τ_t (the likelihood noise's diagonal part)
+  Eigen::MatrixXd noise_factor;  ///< (F x r) U (the likelihood noise's low-rank part; r may be 0)
+  double jitter_y = 0.0;         ///< ε_y, on the diagonal of both covariances
 
   Eigen::MatrixXd CovF() const;  ///< (F x F) psi psiᵀ + ε_y I
-  Eigen::MatrixXd CovY() const;  ///< (F x F) CovF() + diag(noise_var)
-  /// log N(y; mean, CovY()) by Woodbury, O(F L²).
+  Eigen::MatrixXd CovY() const;  ///< (F x F) CovF() + U Uᵀ + diag(noise_var)
+  /// log N(y; mean, CovY()) by Woodbury, O(F (L + r)²).
   double LogDensity(const Eigen::Ref<const Eigen::VectorXd>& y) const;
-  /// One temporally coherent draw y = mean + psi ξ + sqrt(noise_var + ε_y) ∘ ε (with_noise) or
-  /// the noise-free f* = mean + psi ξ (+ sqrt(ε_y) ε). out has size F. O(LF).
+  /// One temporally coherent draw y = mean + psi ξ + U η + sqrt(noise_var + ε_y) ∘ ε
+  /// (with_noise) or the noise-free f* = mean + psi ξ (+ sqrt(ε_y) ε). out has size F.
+  /// O((L + r) F).
   void Sample(std::mt19937_64* rng, bool with_noise, Eigen::Ref<Eigen::VectorXd> out) const;
   /// One draw with independent steps: mean + sqrt(diag CovY) ∘ ε (the paper's sampler).
+  /// Its stream is the same for every noise rank.
   void SampleIndependent(std::mt19937_64* rng, Eigen::Ref<Eigen::VectorXd> out) const;
 
   Eigen::VectorXd scratch_zx, scratch_r2, scratch_k, scratch_phi, scratch_chi,
@@ -294,6 +310,7 @@ class GpPredictor {
     Eigen::VectorXd c, lengthscale, scale, linear;  ///< (L)
     Eigen::MatrixXd W;                              ///< (L x F)
     Eigen::VectorXd tau;                            ///< (F)
+    Eigen::MatrixXd U;                              ///< (F x r)
   };
   GpConfig config_;
   int num_groups_ = 0;

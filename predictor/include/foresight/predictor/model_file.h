@@ -26,11 +26,12 @@
 
 namespace foresight {
 
-/// Version 5: the calibration may carry feature factors and sample tails per activity bin
-/// (ModelCalibration::activity_feature_scale, activity_scale_mixture). Version 4 files (the
+/// Version 6: GpConfig::noise_rank (a body with low-rank noise, `--noise low_rank`). Version 5
+/// files (the calibration's feature factors and sample tails per activity bin,
+/// ModelCalibration::activity_feature_scale, activity_scale_mixture), version 4 (the
 /// root's speed bins, RootModel::noise_bin_edges), version 3 (no speed bins), version 2 (no
 /// scale mixture) and version 1 (body model only, no calibration) still load.
-inline constexpr std::uint32_t kModelFormatVersion = 5;
+inline constexpr std::uint32_t kModelFormatVersion = 6;
 inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Where a model came from: enough to reproduce it and to say in every report what it saw.

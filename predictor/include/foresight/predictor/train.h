@@ -128,4 +128,36 @@ double CalcMeanNll(const GpParameters& params, const GpTrainingData& data,
 /// The same over every window of data.
 double CalcMeanNll(const GpParameters& params, const GpTrainingData& data, int num_threads = 0);
 
+/// A factor-analysis fit C ≈ ΛΛᵀ + diag(ψ) of a covariance.
+struct FactorAnalysis {
+  Eigen::MatrixXd loadings;     ///< (F x r) Λ
+  Eigen::VectorXd psi;          ///< (F) ψ >= min_psi
+  double log_likelihood = 0.0;  ///< −½ (log|Σ| + tr(Σ⁻¹ C)) at the fit, per datum
+  int iterations = 0;           ///< EM iterations run
+};
+/// Maximum-likelihood factor analysis of the covariance C (F x F, symmetric positive
+/// semi-definite) with r factors: EM (Rubin and Thayer 1982) from the principal axes, until the
+/// log-likelihood changes by at most tolerance (relative) or after max_iterations. EM is slow
+/// where a variable is (nearly) a combination of the factors (a Heywood case, ψ at min_psi): on
+/// the P1 body, 59 of 96 groups have a step at the floor and 85 run all 500 iterations, which
+/// 2500 would improve by 0.0005 nats per value on the held-out windows.
+/// @throws std::invalid_argument for a non-square or non-finite C or r outside [1, F]
+FactorAnalysis FitFactorAnalysis(const Eigen::Ref<const Eigen::MatrixXd>& C, int rank,
+                                 double min_psi, int max_iterations = 500,
+                                 double tolerance = 1e-10);
+
+/// The low-rank noise model fitted to a trained body with diagonal noise (gp-model.md 10;
+/// `train --noise low_rank`): the same body with Cov(ε) = diag(τ) + UUᵀ (rank r, no shared
+/// σ_0²), where (τ, U) maximise the ELBO for the body's q(u), kernels and W held fixed. For fixed
+/// q the ELBO's noise terms are −½ [N log|Σ| + tr(Σ⁻¹ S)], S = Σ_n (r_n r_nᵀ + Wᵀ diag(σ²_n) W) +
+/// N ε_y I over every training window, so the maximiser over diagonal-plus-rank-r Σ is the
+/// factor analysis of S / N. The per-step marginals stay those of the mean and the residuals
+/// (the diagonal of S / N), while the steps of one future get the correlation the residuals
+/// have: training the noise jointly with the body (`--noise low_rank_joint`) lets the correlated
+/// noise explain away what the latents should predict, and its means are worse.
+/// @throws std::invalid_argument for a body with low-rank noise already or mismatched data;
+///         std::runtime_error naming the group if an evaluation fails
+GpParameters FitLowRankNoise(const GpParameters& params, const GpTrainingData& data, int rank,
+                             int num_threads = 0, int max_batch = 2048);
+
 }  // namespace foresight
