@@ -196,7 +196,8 @@ foresight_cli_test(cli_validate_print RC 0
 # The predictor commands, on the committed default model.
 set(_default_model "${CMAKE_SOURCE_DIR}/models/p1_6d.fsgp")
 foresight_cli_test(cli_info_model RC 0 CMD info --model ${_default_model}
-  EXPECT "96 groups \\(6d\\), H = 12, F = 50, L = 3, M = 25" "236448 as GPyTorch counts them"
+  EXPECT "96 groups \\(6d\\), H = 12, F = 50, L = 3, M = 25, kernel matern32 \\+ linear, shared inducing inputs, noise low_rank \\(rank 24\\)"
+         "351648 as GPyTorch counts them"
          "trained on S1 S5 S6 S7 S8" "no test subjects"
          "speed-dependent variance in 6 speed bins \\(edges 0.1 0.2 0.35 0.5 0.8 m/s\\)"
          "windows of S1, .* windows of S8 \\(every 5th frame\\), each forecast by a body and root trained without that subject"
