@@ -33,7 +33,7 @@ class BatchKinematics;  // forecast.cc
 /// (de-normalised): y_g ~ N(mean.col(g), psi_g psi_gᵀ + diag(noise_var.col(g))).
 struct Forecast {
   int num_groups = 0;
-  int num_steps = 0;          ///< F
+  int num_steps = 0;  ///< F
   /// K: psi's columns per group, the body GP's L latents and then its noise rank r (the
   /// low-rank noise U, which the coherent sampler draws like the latents).
   int num_factors = 0;
