@@ -144,7 +144,7 @@ Forecast MotionPredictor::CalcForecastNormalized(const Eigen::Ref<const Eigen::M
     const double s = model_.norm.std(g);
     f.mean.col(g) = model_.norm.mean(g) + s * p.mean.array();
     f.psi.middleCols(static_cast<Eigen::Index>(g) * K, L) = s * p.psi;
-    f.psi.middleCols(static_cast<Eigen::Index>(g) * K + L, K - L) = s * p.noise_factor;
+    if (K > L) f.psi.middleCols(static_cast<Eigen::Index>(g) * K + L, K - L) = s * p.noise_factor;
     f.noise_var.col(g) = (s * s) * (p.noise_var.array() + p.jitter_y);
   }
   // The model's per-step calibration scales every group's standard deviation at step k.

@@ -86,9 +86,12 @@ void GpPrediction::Sample(std::mt19937_64* rng, bool with_noise, Eigen::Ref<Vect
 void GpPrediction::SampleIndependent(std::mt19937_64* rng, Eigen::Ref<VectorXd> out) const {
   std::normal_distribution<double> normal;
   const Index F = mean.size();
+  // No row() of an empty U: its data pointer is null (UBSan).
+  const bool low_rank = noise_factor.cols() > 0;
   for (Index t = 0; t < F; ++t) {
-    const double var =
-        psi.row(t).squaredNorm() + noise_factor.row(t).squaredNorm() + jitter_y + noise_var(t);
+    const double var = psi.row(t).squaredNorm() +
+                       (low_rank ? noise_factor.row(t).squaredNorm() : 0.0) + jitter_y +
+                       noise_var(t);
     out(t) = mean(t) + std::sqrt(var) * normal(*rng);
   }
 }
