@@ -179,20 +179,17 @@ void TrainRoot(const TrainCommandOptions& o, const MotionSet& set,
 void FitNoise(const TrainCommandOptions& o, const PreparedTrainingData& prepared, int threads,
               GpParameters* params) {
   const auto start = std::chrono::steady_clock::now();
-  std::vector<std::int64_t> val_windows(prepared.val.num_windows());
-  for (std::size_t i = 0; i < val_windows.size(); ++i)
-    val_windows[i] = static_cast<std::int64_t>(i);
-  const double before = val_windows.empty()
-                            ? std::numeric_limits<double>::quiet_NaN()
-                            : CalcMeanNll(*params, prepared.val, val_windows, threads);
+  const bool validate = prepared.val.num_windows() > 0;
+  const double before = validate ? CalcMeanNll(*params, prepared.val, threads)
+                                 : std::numeric_limits<double>::quiet_NaN();
   *params = FitLowRankNoise(*params, prepared.train, o.noise_rank, threads);
   if (o.quiet) return;
   std::printf("train: low-rank noise (rank %d) fitted on %ld windows in %.1f s", o.noise_rank,
               static_cast<long>(prepared.train.num_windows()),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  if (!val_windows.empty()) {
+  if (validate) {
     std::printf("; val nll %.5f (per-step noise: %.5f)",
-                CalcMeanNll(*params, prepared.val, val_windows, threads), before);
+                CalcMeanNll(*params, prepared.val, threads), before);
   }
   std::printf("\n");
   std::fflush(stdout);

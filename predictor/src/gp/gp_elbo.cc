@@ -85,15 +85,17 @@ int CholeskyInPlace(Eigen::Ref<MatrixXd> A, Eigen::Ref<MatrixXd> scratch, double
 }
 
 // CholeskyInPlace with the config's retries, counted in *status; on failure *status says which
-// latent's which matrix (`what`) could not be factorised, and false is returned.
+// latent's (none for latent < 0) which matrix (`what`) could not be factorised, and false is
+// returned.
 bool FactorizeOrReport(Eigen::Ref<MatrixXd> A, Eigen::Ref<MatrixXd> scratch, const GpConfig& config,
                        Index latent, const char* what, GpEvalStatus* status) {
   const int tries =
       CholeskyInPlace(A, scratch, config.cholesky_retry_jitter, config.cholesky_max_retries);
   if (tries < 0) {
     status->ok = false;
-    status->message = "latent " + std::to_string(latent) + ": " + what + " after " +
-                      std::to_string(config.cholesky_max_retries) + " jitter retries";
+    status->message = (latent >= 0 ? "latent " + std::to_string(latent) + ": " : std::string()) +
+                      what + " after " + std::to_string(config.cholesky_max_retries) +
+                      " jitter retries";
     return false;
   }
   status->cholesky_retries += tries > 0 ? 1 : 0;
@@ -287,14 +289,11 @@ GpEvalStatus CalcGroupElbo(const GpConfig& config, const GpLayout& layout, const
     Sigma.diagonal() += ws->tau;
     MatrixXd& Prec = ws->noise_prec;
     Prec = Sigma;
-    const int tries = CholeskyInPlace(Prec, ws->noise_grad, config.cholesky_retry_jitter,
-                                      config.cholesky_max_retries);
-    if (tries < 0) {
-      status.ok = false;
-      status.message = "the noise covariance diag(tau) + U U^T is not positive definite";
+    if (!FactorizeOrReport(Prec, ws->noise_grad, config, -1,
+                           "the noise covariance diag(tau) + U U^T is not positive definite",
+                           &status)) {
       return status;
     }
-    status.cholesky_retries += tries > 0 ? 1 : 0;
     const double log_det = 2.0 * Prec.diagonal().array().log().sum();
     ws->noise_grad.setIdentity();  // Σ⁻¹ = L⁻ᵀ L⁻¹
     Prec.triangularView<Lower>().solveInPlace(ws->noise_grad);

@@ -1,4 +1,5 @@
 // Implementation of the configuration, layout and parameter parts of foresight/predictor/gp.h.
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -142,6 +143,26 @@ GpParameters::GpParameters(const GpConfig& config, int num_groups)
     GpBlockView v = view(g);
     for (int l = 0; l < config.num_latents; ++l) v.C(l).setIdentity();
   }
+}
+
+GpParameters WithNoiseModel(const GpParameters& params, bool shared_noise, int noise_rank) {
+  GpConfig config = params.config();
+  config.shared_noise = shared_noise;
+  config.noise_rank = noise_rank;
+  GpParameters out(config, params.num_groups());  // validates the rank
+  const GpLayout &from = params.layout(), &to = out.layout();
+  // The layouts agree up to ρ_0 and from (m, C) on; U sits between them.
+  const std::int64_t prefix = from.rho_0 + 1;
+  FORESIGHT_DEMAND(to.rho_0 + 1 == prefix && from.size - from.m == to.size - to.m);
+  const int r = std::min(params.config().noise_rank, noise_rank);
+  for (int g = 0; g < params.num_groups(); ++g) {
+    const double* a = params.group(g);
+    double* b = out.group(g);
+    std::copy(a, a + prefix, b);
+    std::copy(a + from.m, a + from.size, b + to.m);
+    if (r > 0) out.view(g).U().leftCols(r) = params.view(g).U().leftCols(r);
+  }
+  return out;
 }
 
 std::int64_t GpParameters::CountGpytorchParameters() const {

@@ -31,23 +31,34 @@ GpPrediction::GpPrediction(const GpConfig& config) {
   }
 }
 
+namespace {
+
+// P Pᵀ from one triangle, mirrored: a plain GEMM with FMA need not give a bit-symmetric result.
+MatrixXd SymmetricGram(const MatrixXd& P) {
+  MatrixXd out = MatrixXd::Zero(P.rows(), P.rows());
+  out.selfadjointView<Eigen::Lower>().rankUpdate(P);
+  out.triangularView<Eigen::StrictlyUpper>() = out.transpose();
+  return out;
+}
+
+// The whole low-rank part of Cov[y*], [psi, U] (F x (L + r); never empty, L >= 1).
+MatrixXd StackFactors(const GpPrediction& p) {
+  MatrixXd P(p.psi.rows(), p.psi.cols() + p.noise_factor.cols());
+  P << p.psi, p.noise_factor;
+  return P;
+}
+
+}  // namespace
+
 MatrixXd GpPrediction::CovF() const {
-  // One triangle, mirrored: a plain GEMM with FMA need not give a bit-symmetric result.
-  MatrixXd cov = MatrixXd::Zero(psi.rows(), psi.rows());
-  cov.selfadjointView<Eigen::Lower>().rankUpdate(psi);
-  cov.triangularView<Eigen::StrictlyUpper>() = cov.transpose();
+  MatrixXd cov = SymmetricGram(psi);
   cov.diagonal().array() += jitter_y;
   return cov;
 }
 
 MatrixXd GpPrediction::CovY() const {
-  MatrixXd cov = CovF();
-  if (noise_factor.cols() > 0) {
-    MatrixXd low_rank = MatrixXd::Zero(cov.rows(), cov.cols());
-    low_rank.selfadjointView<Eigen::Lower>().rankUpdate(noise_factor);
-    low_rank.triangularView<Eigen::StrictlyUpper>() = low_rank.transpose();
-    cov += low_rank;
-  }
+  MatrixXd cov = SymmetricGram(StackFactors(*this));
+  cov.diagonal().array() += jitter_y;
   cov.diagonal() += noise_var;
   return cov;
 }
@@ -57,8 +68,7 @@ double GpPrediction::LogDensity(const Eigen::Ref<const VectorXd>& y) const {
   FORESIGHT_THROW_UNLESS(y.size() == F, "y has size " + std::to_string(y.size()));
   const VectorXd d_inv = (noise_var.array() + jitter_y).inverse();
   const VectorXd r = y - mean;
-  MatrixXd P(F, psi.cols() + noise_factor.cols());  // the whole low-rank part [psi, U]
-  P << psi, noise_factor;
+  const MatrixXd P = StackFactors(*this);
   MatrixXd K = MatrixXd::Identity(P.cols(), P.cols());
   K.noalias() += P.transpose() * d_inv.asDiagonal() * P;
   Eigen::LLT<MatrixXd> llt(K);
@@ -86,12 +96,9 @@ void GpPrediction::Sample(std::mt19937_64* rng, bool with_noise, Eigen::Ref<Vect
 void GpPrediction::SampleIndependent(std::mt19937_64* rng, Eigen::Ref<VectorXd> out) const {
   std::normal_distribution<double> normal;
   const Index F = mean.size();
-  // No row() of an empty U: its data pointer is null (UBSan).
-  const bool low_rank = noise_factor.cols() > 0;
+  const MatrixXd P = StackFactors(*this);
   for (Index t = 0; t < F; ++t) {
-    const double var = psi.row(t).squaredNorm() +
-                       (low_rank ? noise_factor.row(t).squaredNorm() : 0.0) + jitter_y +
-                       noise_var(t);
+    const double var = P.row(t).squaredNorm() + jitter_y + noise_var(t);
     out(t) = mean(t) + std::sqrt(var) * normal(*rng);
   }
 }

@@ -79,12 +79,10 @@ GpParameters FitLowRankNoise(const GpParameters& params, const GpTrainingData& d
       config.input_size == data.input_size && config.output_size == data.output_size,
       "window sizes of config and data differ");
   FORESIGHT_THROW_UNLESS(data.num_windows() > 0 && max_batch > 0, "no windows");
-  GpConfig out_config = config;
-  out_config.shared_noise = false;  // σ_0² is one more direction of U
-  out_config.noise_rank = rank;
-  GpParameters out(out_config, params.num_groups());  // validates the rank
+  // σ_0² is one more direction of U.
+  GpParameters out = WithNoiseModel(params, /*shared_noise=*/false, rank);
   const GpLayout& layout = params.layout();
-  const Index F = config.output_size, S = config.num_inducing_sets();
+  const Index F = config.output_size;
   const std::int64_t N = data.num_windows();
   const int B = static_cast<int>(std::min<std::int64_t>(N, max_batch));
   const int G = params.num_groups();
@@ -122,20 +120,10 @@ GpParameters FitLowRankNoise(const GpParameters& params, const GpTrainingData& d
     C.diagonal().array() += config.jitter_y;
     const FactorAnalysis fa = FitFactorAnalysis(C, rank, config.noise_floor + 1e-9);
     GpBlockView o = out.view(g);
-    for (Index s = 0; s < S; ++s) o.Z(static_cast<int>(s)) = v.Z(static_cast<int>(s));
-    o.rho_l() = v.rho_l();
-    o.rho_s() = v.rho_s();
-    if (config.linear_term) o.rho_v() = v.rho_v();
-    if (config.scaled_linear) o.rho_o() = v.rho_o();
-    o.c() = v.c();
-    o.W() = W;
-    o.rho_0() = v.rho_0();
     for (Index t = 0; t < F; ++t) {
       o.rho_t()(t) = internal::InverseSoftplus(std::max(fa.psi(t) - config.noise_floor, 1e-9));
     }
     o.U() = fa.loadings;
-    o.m() = v.m();
-    for (int l = 0; l < config.num_latents; ++l) o.C(l) = v.C(l);
   }
   for (const std::string& f : failures) {
     if (!f.empty()) throw std::runtime_error("FitLowRankNoise: " + f);

@@ -584,6 +584,15 @@ std::vector<double> DrawAbsMixture(double w, double a, double b, int n, std::uin
   return out;
 }
 
+// Ten joints of every part (hips, legs, spine, head, arms, hands) with `activity_bins` bins:
+// the calibration options of these tests.
+CalibrationOptions TenJointOptions(int activity_bins) {
+  CalibrationOptions options;
+  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  options.activity_bins = activity_bins;
+  return options;
+}
+
 // S1's walking and phoning tails: a still person and a moving one, for the activity bins.
 CalibrationWindows WalkingAndPhoningWindows() {
   MotionSet set = Load50Hz(
@@ -609,10 +618,8 @@ TEST(CalibrationTest, CalibratedModelCoversItsShareOfTheFittingWindows) {
   PredictorModel model = LoadPredictorModel(testing::TestDataDir().parent_path().parent_path() /
                                             "models" / "p1_6d_paper.fsgp");
   model.calibration = {};
-  CalibrationOptions options;
-  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  CalibrationOptions options = TenJointOptions(1);
   options.widen_only = false;
-  options.activity_bins = 1;
   options.scale_mixture = false;  // ScaleMixtureSamplesCoverTheirShareOfTheFittingWindows
   const CalibrationCoverage before = CalcCalibrationCoverage(model, windows, options);
   model.calibration = FitModelCalibration(model, windows, options);
@@ -679,10 +686,8 @@ TEST(CalibrationTest, CrossConformalFoldsPoolEachWindowAgainstItsOwnModel) {
   const auto models = testing::TestDataDir().parent_path().parent_path() / "models";
   const PredictorModel paper = LoadPredictorModel(models / "p1_6d_paper.fsgp");
   const PredictorModel learned = LoadPredictorModel(models / "p1_6d.fsgp");  // with its root
-  CalibrationOptions options;
-  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
+  CalibrationOptions options = TenJointOptions(2);
   options.widen_only = false;
-  options.activity_bins = 2;
   // Two folds of one model are the single fit on their windows together.
   const ModelCalibration single = FitModelCalibration(paper, all, options);
   const std::array<CalibrationFold, 2> same = {CalibrationFold{&paper, &a},
@@ -823,9 +828,7 @@ TEST(CalibrationTest, ActivityFeatureBinsCoverTheirShareOfTheirOwnWindows) {
   const CalibrationWindows windows = WalkingAndPhoningWindows();
   PredictorModel model = UncalibratedPaperModel();
   const MotionPredictor raw(model);
-  CalibrationOptions options;
-  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
-  options.activity_bins = 2;
+  CalibrationOptions options = TenJointOptions(2);
   options.frozen_root = false;
   model.calibration = FitModelCalibration(model, windows, options);
   const ModelCalibration& c = model.calibration;
@@ -878,9 +881,7 @@ TEST(CalibrationTest, ActivityFeatureBinsCoverTheirShareOfTheirOwnWindows) {
 TEST(CalibrationTest, ActivityBinsCoverTheirShareOfTheirOwnWindows) {
   const CalibrationWindows windows = WalkingAndPhoningWindows();
   PredictorModel model = UncalibratedPaperModel();
-  CalibrationOptions options;
-  options.joints = {0, 1, 2, 3, 13, 15, 17, 19, 25, 27};
-  options.activity_bins = 2;
+  CalibrationOptions options = TenJointOptions(2);
   options.scale_mixture = false;
   model.calibration = FitModelCalibration(model, windows, options);
   const ModelCalibration& c = model.calibration;

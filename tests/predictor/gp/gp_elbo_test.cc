@@ -9,6 +9,7 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/test_util.h"
@@ -234,14 +235,8 @@ TEST(GpElbo, LowRankNoiseIsTheDenseExpectation) {
     }
     EXPECT_NEAR(ws.ell, ell, 1e-10 * std::abs(ell));
     // The correlated noise is a different model: its ELL differs from the diagonal one's.
-    GpConfig diagonal = config;
-    diagonal.noise_rank = 0;
-    GpParameters diag_params(diagonal, 1);
-    const GpLayout& dl = diag_params.layout();
-    // Same block without U: the prefix up to U, then (m, C).
-    std::copy(params.group(0), params.group(0) + params.layout().noise_u, diag_params.group(0));
-    std::copy(params.group(0) + params.layout().m, params.group(0) + params.layout().size,
-              diag_params.group(0) + dl.m);
+    const GpParameters diag_params = WithNoiseModel(params, config.shared_noise, 0);
+    const GpConfig& diagonal = diag_params.config();
     GpWorkspace dws(diagonal, 16);
     const Problem dp = MakeProblem(diagonal);
     const double diag_elbo = Elbo(dp, diag_params, &dws);
@@ -249,6 +244,22 @@ TEST(GpElbo, LowRankNoiseIsTheDenseExpectation) {
     params.view(0).U().setZero();
     EXPECT_NEAR(Elbo(p, params, &ws), diag_elbo, 1e-12 * std::abs(diag_elbo));
   }
+}
+
+// Another noise model keeps every other parameter: there and back is the identity, U's common
+// columns survive a change of rank, new ones start at 0.
+TEST(GpParameters, WithNoiseModelKeepsEverythingButTheNoise) {
+  const Problem p = MakeProblem(LowRankConfig(true, false, 2));
+  const GpParameters params = RandomParameters(p);
+  const GpParameters wider = WithNoiseModel(params, true, 3);
+  EXPECT_TRUE(wider.config().shared_noise);
+  EXPECT_EQ(MatrixXd(wider.view(0).U().leftCols(2)), MatrixXd(params.view(0).U()));
+  EXPECT_EQ(VectorXd(wider.view(0).U().col(2)), VectorXd::Zero(5));
+  EXPECT_EQ(wider.view(0).rho_0(), params.view(0).rho_0());
+  EXPECT_EQ(MatrixXd(wider.view(0).C(1)), MatrixXd(params.view(0).C(1)));
+  const GpParameters back = WithNoiseModel(wider, false, 2);
+  EXPECT_EQ(back.data(), params.data());
+  EXPECT_THROW(WithNoiseModel(params, false, 6), std::invalid_argument);
 }
 
 TEST(GpElboGradient, KernelsAndLinearForms) {
@@ -522,30 +533,26 @@ TEST(GpPrediction, SamplerMatchesAnalyticMoments) {
     predictor.Predict(0, p.X.col(3), &pred);
     std::mt19937_64 rng(42);
     const int n = 200000;
-    VectorXd y(5), sum = VectorXd::Zero(5);
-    MatrixXd sum2 = MatrixXd::Zero(5, 5);
-    for (int k = 0; k < n; ++k) {
-      pred.Sample(&rng, true, y);
-      sum += y;
-      sum2 += y * y.transpose();
-    }
-    const VectorXd mean = sum / n;
-    const MatrixXd cov = sum2 / n - mean * mean.transpose();
+    // Sample mean and covariance of n draws of `draw`.
+    auto moments = [&](auto draw) {
+      VectorXd y(5), sum = VectorXd::Zero(5);
+      MatrixXd sum2 = MatrixXd::Zero(5, 5);
+      for (int k = 0; k < n; ++k) {
+        draw(y);
+        sum += y;
+        sum2 += y * y.transpose();
+      }
+      const VectorXd mean = sum / n;
+      return std::pair<VectorXd, MatrixXd>(mean, sum2 / n - mean * mean.transpose());
+    };
+    const auto [mean, cov] = moments([&](VectorXd& y) { pred.Sample(&rng, true, y); });
     const MatrixXd ref = pred.CovY();
     const double scale = ref.diagonal().maxCoeff();
     // Monte Carlo standard error of a covariance entry ~ scale * sqrt(2 / n) ≈ 3e-3 scale.
     EXPECT_LT((mean - pred.mean).cwiseAbs().maxCoeff(), 5 * std::sqrt(scale / n));
     EXPECT_LT((cov - ref).cwiseAbs().maxCoeff(), 0.015 * scale);
     // Independent sampler: diagonal right, off-diagonal ~0.
-    sum.setZero();
-    sum2.setZero();
-    for (int k = 0; k < n; ++k) {
-      pred.SampleIndependent(&rng, y);
-      sum += y;
-      sum2 += y * y.transpose();
-    }
-    const VectorXd mean_i = sum / n;
-    const MatrixXd cov_i = sum2 / n - mean_i * mean_i.transpose();
+    const MatrixXd cov_i = moments([&](VectorXd& y) { pred.SampleIndependent(&rng, y); }).second;
     EXPECT_LT((cov_i.diagonal() - ref.diagonal()).cwiseAbs().maxCoeff(), 0.015 * scale);
     MatrixXd off = cov_i;
     off.diagonal().setZero();

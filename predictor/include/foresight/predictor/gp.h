@@ -184,6 +184,12 @@ class GpParameters {
   Eigen::VectorXd data_;
 };
 
+/// The same parameters under another noise model: config().shared_noise and noise_rank
+/// replaced, every other value copied into the new layout (which differs only by U), U's first
+/// min(r, r') columns kept and the others 0. With shared_noise false ρ_0 is kept but unused.
+/// @throws std::invalid_argument for a noise rank outside [0, F]
+GpParameters WithNoiseModel(const GpParameters& params, bool shared_noise, int noise_rank);
+
 /// Status of one group's evaluation or update. Failures are data, not exceptions (style 2.7).
 struct GpEvalStatus {
   bool ok = true;
